@@ -1,0 +1,84 @@
+//! Fusing a whole scan: frame selection, parallel PNG decoding, integration, a report.
+
+use std::time::Instant;
+
+use indicatif::ProgressBar;
+use rayon::prelude::*;
+
+use super::{FusionError, FusionParams, Integrator, TsdfVolume};
+use crate::geometry::UpAlignment;
+use crate::scan::{FrameSelection, Scan, ScanError};
+
+/// Why fusing a scan failed.
+#[derive(Debug, thiserror::Error)]
+pub enum FuseScanError {
+    /// The parameters are invalid.
+    #[error(transparent)]
+    Params(#[from] FusionError),
+    /// A frame could not be loaded.
+    #[error(transparent)]
+    Scan(#[from] ScanError),
+    /// The selection chose no frame.
+    #[error("frame selection {selection} keeps none of the {available} frames with valid poses")]
+    NoFrames {
+        /// The selection.
+        selection: FrameSelection,
+        /// Frames with valid poses.
+        available: usize,
+    },
+}
+
+/// What fusing a scan did.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FusionReport {
+    /// Frames integrated.
+    pub frames_used: usize,
+    /// Frames with valid poses left out by the selection.
+    pub frames_unselected: usize,
+    /// Frames skipped for invalid or missing poses.
+    pub frames_skipped: usize,
+    /// Seconds spent decoding depth images (wall, overlapped across threads).
+    pub seconds_load: f64,
+    /// Seconds spent integrating.
+    pub seconds_integrate: f64,
+}
+
+/// Frames decoded ahead of integration at a time.
+const DECODE_BATCH: usize = 16;
+
+/// Fuses the `selection` of `scan`'s valid frames into a new volume.
+/// `progress` advances by one per integrated frame (pass `ProgressBar::hidden()` for none).
+pub fn fuse_scan(
+    scan: &Scan,
+    selection: &FrameSelection,
+    params: FusionParams,
+    alignment: UpAlignment,
+    progress: &ProgressBar,
+) -> Result<(TsdfVolume, FusionReport), FuseScanError> {
+    let mut integrator = Integrator::new(params, alignment)?;
+    let chosen = selection.select(scan.frames.len());
+    if chosen.is_empty() {
+        return Err(FuseScanError::NoFrames { selection: *selection, available: scan.frames.len() });
+    }
+    progress.set_length(chosen.len() as u64);
+    let (mut seconds_load, mut seconds_integrate) = (0.0, 0.0);
+    for batch in chosen.chunks(DECODE_BATCH) {
+        let t = Instant::now();
+        let images = batch.par_iter().map(|&i| scan.load_depth(&scan.frames[i])).collect::<Result<Vec<_>, _>>()?;
+        seconds_load += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        for (&i, image) in batch.iter().zip(&images) {
+            integrator.integrate(image, &scan.intrinsics, &scan.frames[i].pose);
+            progress.inc(1);
+        }
+        seconds_integrate += t.elapsed().as_secs_f64();
+    }
+    let report = FusionReport {
+        frames_used: chosen.len(),
+        frames_unselected: scan.frames.len() - chosen.len(),
+        frames_skipped: scan.skipped.len(),
+        seconds_load,
+        seconds_integrate,
+    };
+    Ok((integrator.into_volume(), report))
+}

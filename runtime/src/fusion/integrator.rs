@@ -1,0 +1,405 @@
+//! Projective TSDF integration of depth frames (Curless & Levoy 1996, as in KinectFusion and
+//! voxel hashing), with free-space carving for the known-state mask.
+
+use rayon::prelude::*;
+
+use super::block::{BLOCK_SIZE, BLOCK_VOXELS, Block, block_key};
+use super::block_traversal::traverse_cells;
+use super::{TsdfVolume, VoxelGrid};
+use crate::geometry::{CameraToWorld, PinholeIntrinsics, UpAlignment};
+use crate::scan::DepthImage;
+
+/// Parameters of fusion.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FusionParams {
+    /// Voxel edge, metres. Default 0.02 (SG-NN's 2 cm).
+    pub voxel_size: f32,
+    /// Truncation distance, voxels. Default 3 (SG-NN's τ).
+    pub truncation_voxels: f32,
+    /// Depths below this (metres) are ignored. Default 0.4.
+    pub depth_min: f32,
+    /// Depths above this (metres) are ignored. Default 4.0.
+    pub depth_max: f32,
+    /// Mark voxels seen as free space far from surfaces (needed for the known-state mask). Default on.
+    pub carve_free_space: bool,
+    /// Free space is traced along every `carve_ray_stride`-th pixel row and column to find the
+    /// blocks to test; each voxel of those blocks is then tested exactly. Default 4.
+    pub carve_ray_stride: u32,
+}
+
+impl Default for FusionParams {
+    fn default() -> Self {
+        FusionParams {
+            voxel_size: 0.02,
+            truncation_voxels: 3.0,
+            depth_min: 0.4,
+            depth_max: 4.0,
+            carve_free_space: true,
+            carve_ray_stride: 4,
+        }
+    }
+}
+
+/// Invalid fusion parameters.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FusionError {
+    /// Voxel size not a positive finite number.
+    #[error("voxel size must be a positive number of metres, got {0}")]
+    VoxelSize(f32),
+    /// Truncation not a positive finite number.
+    #[error("truncation must be a positive number of voxels, got {0}")]
+    Truncation(f32),
+    /// Depth range empty or negative.
+    #[error("depth range must satisfy 0 ≤ min < max, got {0}..{1} m")]
+    DepthRange(f32, f32),
+    /// Stride zero.
+    #[error("carve ray stride must be at least 1")]
+    Stride,
+}
+
+impl FusionParams {
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<(), FusionError> {
+        if !(self.voxel_size.is_finite() && self.voxel_size > 0.0) {
+            return Err(FusionError::VoxelSize(self.voxel_size));
+        }
+        if !(self.truncation_voxels.is_finite() && self.truncation_voxels > 0.0) {
+            return Err(FusionError::Truncation(self.truncation_voxels));
+        }
+        if !(self.depth_min >= 0.0 && self.depth_max > self.depth_min && self.depth_max.is_finite()) {
+            return Err(FusionError::DepthRange(self.depth_min, self.depth_max));
+        }
+        if self.carve_ray_stride == 0 {
+            return Err(FusionError::Stride);
+        }
+        Ok(())
+    }
+}
+
+/// Integrates depth frames into a [`TsdfVolume`].
+#[derive(Debug)]
+pub struct Integrator {
+    params: FusionParams,
+    volume: TsdfVolume,
+    frames: u32,
+}
+
+/// Camera-from-aligned transform in voxel units: `p_cam = A·v + t` for voxel index `v`.
+#[derive(Clone, Copy)]
+struct VoxelToCamera {
+    a: [[f32; 3]; 3],
+    t: [f32; 3],
+}
+
+impl VoxelToCamera {
+    #[inline]
+    fn apply(&self, v: [f32; 3]) -> [f32; 3] {
+        let a = &self.a;
+        std::array::from_fn(|r| a[r][0] * v[0] + a[r][1] * v[1] + a[r][2] * v[2] + self.t[r])
+    }
+}
+
+/// One frame prepared for integration: depths filtered to the valid range, and an 8×8-tile
+/// minimum for whole-block free-space tests.
+struct PreparedFrame {
+    width: usize,
+    height: usize,
+    depth: Vec<f32>,
+    tile_min: Vec<f32>,
+    tiles_x: usize,
+    k: [f32; 4],
+}
+
+const TILE: usize = 8;
+
+impl PreparedFrame {
+    fn new(image: &DepthImage, k: &PinholeIntrinsics, p: &FusionParams) -> PreparedFrame {
+        let (width, height) = (image.width as usize, image.height as usize);
+        let depth: Vec<f32> =
+            image.depth.iter().map(|&d| if d >= p.depth_min && d <= p.depth_max && d.is_finite() { d } else { 0.0 }).collect();
+        let tiles_x = width.div_ceil(TILE);
+        let tiles_y = height.div_ceil(TILE);
+        let mut tile_min = vec![f32::INFINITY; tiles_x * tiles_y];
+        for (v, row) in depth.chunks_exact(width).enumerate() {
+            let trow = &mut tile_min[(v / TILE) * tiles_x..][..tiles_x];
+            for (t, chunk) in trow.iter_mut().zip(row.chunks(TILE)) {
+                *t = chunk.iter().fold(*t, |m, &d| m.min(d));
+            }
+        }
+        PreparedFrame { width, height, depth, tile_min, tiles_x, k: [k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32] }
+    }
+
+    /// The valid depth at the pixel that camera point `p` projects to, or `None`.
+    #[inline]
+    fn depth_at(&self, p: [f32; 3]) -> Option<f32> {
+        if p[2] <= 1e-6 {
+            return None;
+        }
+        let inv = 1.0 / p[2];
+        let u = (self.k[0] * p[0] * inv + self.k[2] + 0.5).floor();
+        let v = (self.k[1] * p[1] * inv + self.k[3] + 0.5).floor();
+        if u < 0.0 || v < 0.0 || u >= self.width as f32 || v >= self.height as f32 {
+            return None;
+        }
+        let d = self.depth[v as usize * self.width + u as usize];
+        (d > 0.0).then_some(d)
+    }
+
+    /// Minimum depth (0 if any pixel is invalid) over the pixel rectangle, by tiles (conservative).
+    fn min_depth(&self, u0: f32, u1: f32, v0: f32, v1: f32) -> f32 {
+        let (tx0, tx1) = ((u0.max(0.0) as usize) / TILE, (u1 as usize).min(self.width - 1) / TILE);
+        let (ty0, ty1) = ((v0.max(0.0) as usize) / TILE, (v1 as usize).min(self.height - 1) / TILE);
+        let mut m = f32::INFINITY;
+        for ty in ty0..=ty1 {
+            for t in &self.tile_min[ty * self.tiles_x + tx0..=ty * self.tiles_x + tx1] {
+                m = m.min(*t);
+            }
+        }
+        m
+    }
+}
+
+impl Integrator {
+    /// A new, empty volume on the grid of `params` with the given up alignment.
+    pub fn new(params: FusionParams, alignment: UpAlignment) -> Result<Integrator, FusionError> {
+        params.validate()?;
+        let grid = VoxelGrid { voxel_size: params.voxel_size, alignment };
+        Ok(Integrator { params, volume: TsdfVolume::new(grid, params.truncation_voxels), frames: 0 })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &FusionParams {
+        &self.params
+    }
+
+    /// The volume so far.
+    pub fn volume(&self) -> &TsdfVolume {
+        &self.volume
+    }
+
+    /// Frames integrated so far.
+    pub fn frames(&self) -> u32 {
+        self.frames
+    }
+
+    /// Finishes and returns the volume.
+    pub fn into_volume(self) -> TsdfVolume {
+        self.volume
+    }
+
+    /// Integrates one depth frame (metres, 0 = invalid) seen from `pose` through `k`.
+    /// The image size must match `k` (the scan readers check it).
+    pub fn integrate(&mut self, image: &DepthImage, k: &PinholeIntrinsics, pose: &CameraToWorld) {
+        let p = self.params;
+        let frame = PreparedFrame::new(image, k, &p);
+        let vs = p.voxel_size;
+        let tau_m = p.truncation_voxels * vs;
+        // aligned-from-camera, then voxel units.
+        let aligned_from_cam = self.volume.grid().alignment.as_rigid().compose(&pose.0);
+        let cam_from_aligned = aligned_from_cam.inverse();
+        let r = cam_from_aligned.rotation.rows;
+        let to_cam = VoxelToCamera {
+            a: std::array::from_fn(|i| std::array::from_fn(|j| (r[i][j] * vs as f64) as f32)),
+            t: cam_from_aligned.translation.to_f32(),
+        };
+        let ra = aligned_from_cam.rotation.rows;
+        let to_block = BlockSpace {
+            r: std::array::from_fn(|i| std::array::from_fn(|j| (ra[i][j] / vs as f64) as f32)),
+            t: aligned_from_cam.translation.to_f32().map(|c| c / vs),
+        };
+
+        let band_keys = collect_keys(&frame, 1, |d| Some((d - tau_m, d + tau_m)), &to_block);
+        let carve_keys = if p.carve_free_space {
+            let near = p.depth_min;
+            collect_keys(&frame, p.carve_ray_stride as usize, |d| (d - tau_m > near).then_some((near, d - tau_m)), &to_block)
+        } else {
+            Vec::new()
+        };
+
+        let stamp = self.frames;
+        for &key in &band_keys {
+            let bi = self.volume.block_index_or_insert(key);
+            let block = &mut self.volume.blocks_mut()[bi];
+            block.stamp = stamp;
+            block.band.get_or_insert_with(Default::default);
+        }
+        for &key in &carve_keys {
+            let bi = self.volume.block_index_or_insert(key);
+            self.volume.blocks_mut()[bi].carve_stamp = stamp;
+        }
+
+        let ctx = FrameContext { frame: &frame, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
+        self.volume.blocks_mut().par_iter_mut().filter(|b| b.stamp == stamp || b.carve_stamp == stamp).for_each(|block| {
+            if block.stamp == stamp {
+                ctx.integrate_band(block);
+            }
+            if block.carve_stamp == stamp && !block.all_free() {
+                ctx.carve(block);
+            }
+        });
+        self.frames += 1;
+    }
+}
+
+/// Aligned-from-camera in block-grid units: block coordinate `b = (R·p_cam + t + 0.5) / 8`.
+struct BlockSpace {
+    r: [[f32; 3]; 3],
+    t: [f32; 3],
+}
+
+impl BlockSpace {
+    /// Continuous block coordinates of the camera point at depth `z` on unit-depth ray `ray`.
+    #[inline]
+    fn at(&self, ray: [f32; 3], z: f32) -> [f32; 3] {
+        let r = &self.r;
+        std::array::from_fn(|i| {
+            ((r[i][0] * ray[0] + r[i][1] * ray[1] + r[i][2]) * z + self.t[i] + 0.5) * (1.0 / BLOCK_SIZE as f32)
+        })
+    }
+}
+
+/// The sorted, unique keys of the blocks crossed by the segments `segment(depth)` along the rays of
+/// every `stride`-th valid pixel.
+fn collect_keys(frame: &PreparedFrame, stride: usize, segment: impl Fn(f32) -> Option<(f32, f32)> + Sync, space: &BlockSpace) -> Vec<u64> {
+    let rows: Vec<usize> = (0..frame.height).step_by(stride).collect();
+    let [fx, fy, cx, cy] = frame.k;
+    let mut keys: Vec<u64> = rows
+        .par_chunks(8)
+        .flat_map_iter(|chunk| {
+            let mut out: Vec<u64> = Vec::new();
+            let mut last = u64::MAX;
+            for &v in chunk {
+                let y = (v as f32 - cy) / fy;
+                for u in (0..frame.width).step_by(stride) {
+                    let d = frame.depth[v * frame.width + u];
+                    if d <= 0.0 {
+                        continue;
+                    }
+                    let Some((z0, z1)) = segment(d) else { continue };
+                    let ray = [(u as f32 - cx) / fx, y, 1.0];
+                    traverse_cells(space.at(ray, z0), space.at(ray, z1), 4096, |b| {
+                        if let Some(key) = block_key(b)
+                            && key != last
+                        {
+                            out.push(key);
+                            last = key;
+                        }
+                    });
+                }
+            }
+            out.sort_unstable();
+            out.dedup();
+            out
+        })
+        .collect();
+    keys.par_sort_unstable();
+    keys.dedup();
+    keys
+}
+
+struct FrameContext<'a> {
+    frame: &'a PreparedFrame,
+    to_cam: VoxelToCamera,
+    tau_m: f32,
+    trunc: f32,
+    inv_vs: f32,
+    depth_min: f32,
+}
+
+impl FrameContext<'_> {
+    /// Camera coordinates of the voxel centres of `block`, voxel by voxel (x fastest).
+    #[inline]
+    fn for_each_voxel(&self, block: &Block, mut f: impl FnMut(usize, [f32; 3])) {
+        let o = block.coord.map(|c| (c * BLOCK_SIZE) as f32);
+        let a = &self.to_cam.a;
+        let base = self.to_cam.apply(o);
+        let mut i = 0;
+        for lz in 0..BLOCK_SIZE {
+            for ly in 0..BLOCK_SIZE {
+                let (fy, fz) = (ly as f32, lz as f32);
+                let row: [f32; 3] = std::array::from_fn(|r| base[r] + a[r][1] * fy + a[r][2] * fz);
+                for lx in 0..BLOCK_SIZE {
+                    let fx = lx as f32;
+                    f(i, std::array::from_fn(|r| row[r] + a[r][0] * fx));
+                    i += 1;
+                }
+            }
+        }
+    }
+
+    /// Running weighted average of the truncated projective distance, for voxels with sdf ≥ −τ.
+    fn integrate_band(&self, block: &mut Block) {
+        let mut band = block.band.take().unwrap_or_default();
+        self.for_each_voxel(block, |i, p| {
+            let Some(d) = self.frame.depth_at(p) else { return };
+            let sdf = d - p[2];
+            if sdf < -self.tau_m {
+                return;
+            }
+            let tsdf = (sdf * self.inv_vs).min(self.trunc);
+            let w = band.weight[i];
+            band.sdf[i] = (band.sdf[i] * w + tsdf) / (w + 1.0);
+            band.weight[i] = w + 1.0;
+        });
+        block.band = Some(band);
+    }
+
+    /// Marks voxels seen as free space farther than τ in front of the measured surface.
+    fn carve(&self, block: &mut Block) {
+        if self.block_entirely_free(block) {
+            block.free = [u64::MAX; 8];
+            return;
+        }
+        let mut free = block.free;
+        self.for_each_voxel(block, |i, p| {
+            if p[2] < self.depth_min {
+                return;
+            }
+            if let Some(d) = self.frame.depth_at(p)
+                && d - p[2] > self.tau_m
+            {
+                free[i >> 6] |= 1 << (i & 63);
+            }
+        });
+        block.free = free;
+    }
+
+    /// True if the whole block (its bounding cube) projects inside the image, in front of
+    /// `depth_min`, and lies more than τ in front of every depth it covers.
+    fn block_entirely_free(&self, block: &Block) -> bool {
+        let f = self.frame;
+        let o = block.coord.map(|c| (c * BLOCK_SIZE) as f32 - 0.5);
+        let (mut u0, mut u1, mut v0, mut v1, mut zmax) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN, f32::MIN);
+        for c in 0..8 {
+            let corner = [0, 1, 2].map(|k| o[k] + if c >> k & 1 == 1 { BLOCK_SIZE as f32 } else { 0.0 });
+            let p = self.to_cam.apply(corner);
+            if p[2] < self.depth_min {
+                return false;
+            }
+            let u = f.k[0] * p[0] / p[2] + f.k[2];
+            let v = f.k[1] * p[1] / p[2] + f.k[3];
+            (u0, u1, v0, v1, zmax) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v), zmax.max(p[2]));
+        }
+        if u0 < -0.5 || v0 < -0.5 || u1 >= f.width as f32 - 0.5 || v1 >= f.height as f32 - 0.5 {
+            return false;
+        }
+        zmax + self.tau_m < f.min_depth(u0 + 0.5, u1 + 0.5, v0 + 0.5, v1 + 0.5)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn params_are_validated() {
+        let bad = FusionParams { voxel_size: 0.0, ..Default::default() };
+        assert_eq!(bad.validate(), Err(FusionError::VoxelSize(0.0)));
+        let bad = FusionParams { voxel_size: -0.01, ..Default::default() };
+        assert!(bad.validate().is_err());
+        let bad = FusionParams { depth_min: 2.0, depth_max: 1.0, ..Default::default() };
+        assert!(bad.validate().is_err());
+        assert!(FusionParams::default().validate().is_ok());
+        let _ = BLOCK_VOXELS;
+    }
+}

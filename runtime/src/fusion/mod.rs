@@ -1,0 +1,16 @@
+//! Sparse TSDF fusion: hashed voxel blocks, projective integration, known-state mask.
+
+mod block;
+mod block_traversal;
+mod fuse_scan;
+mod integrator;
+mod known_state;
+mod tsdf_volume;
+mod voxel_grid;
+
+pub use block::{BLOCK_SIZE, BLOCK_VOXELS, BandData, Block, MAX_BLOCK_COORD, block_key, block_of_key, split_voxel, voxel_of};
+pub use fuse_scan::{FuseScanError, FusionReport, fuse_scan};
+pub use integrator::{FusionError, FusionParams, Integrator};
+pub use known_state::KnownState;
+pub use tsdf_volume::{OutOfRange, TsdfVolume, VolumeStats, VoxelValue};
+pub use voxel_grid::VoxelGrid;

@@ -1,0 +1,11 @@
+//! Coordinate conventions: vectors, rigid transforms, camera poses, intrinsics, up alignment.
+
+mod intrinsics;
+mod rigid;
+mod up_alignment;
+mod vec3;
+
+pub use intrinsics::{IntrinsicsError, PinholeIntrinsics};
+pub use rigid::{CameraToWorld, Rigid3, RigidError};
+pub use up_alignment::UpAlignment;
+pub use vec3::{Mat3, Vec3};

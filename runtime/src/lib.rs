@@ -1,0 +1,32 @@
+//! # sgnn-runtime
+//!
+//! The portable half of the SG-NN toolchain: everything that training and inference share,
+//! with no `burn` dependency.
+//!
+//! * [`scan`]: RGB-D scan readers (this project's layout, 7-Scenes/3DMatch, TUM RGB-D, ScanNet),
+//!   depth images, frame subsets.
+//! * [`fusion`]: projective TSDF fusion into a sparse volume of hashed 8³ blocks, with the
+//!   known-state mask (known empty / near surface / unobserved) that self-supervision needs.
+//! * [`tsdf`]: the versioned `.tsdf` file format.
+//! * [`mesh`]: marching cubes over the sparse volume, GLB (metres, +Y up) and PLY output.
+//! * [`scene`]: analytic scenes with exact depth rendering and signed distance (tests, demo).
+//! * [`geometry`]: the conventions — camera-to-world poses in metres, pinhole intrinsics,
+//!   up alignment.
+//!
+//! Conventions, stated once: world and grid coordinates are metres, right-handed; poses map
+//! camera to world with OpenCV camera axes (x right, y down, z forward); the grid is z-up after
+//! the optional up alignment; voxel `(i, j, k)` has its centre at `(i, j, k)·voxel_size`;
+//! distances inside volumes and files are in voxel units.
+
+pub mod fusion;
+pub mod geometry;
+pub mod mesh;
+pub mod scan;
+pub mod scene;
+pub mod tsdf;
+
+mod atomic_write;
+mod rng;
+
+pub use atomic_write::{AtomicWriteError, atomic_write, atomic_write_bytes, temporary_path};
+pub use rng::SplitMix64;

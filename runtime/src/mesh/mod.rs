@@ -1,0 +1,12 @@
+//! Meshing: marching cubes over the sparse TSDF, triangle meshes, GLB and PLY output.
+
+mod glb;
+mod marching_cubes;
+mod mc_tables;
+mod ply;
+mod tri_mesh;
+
+pub use glb::{MeshWriteError, encode_glb, write_glb, z_up_to_gltf};
+pub use marching_cubes::{MeshRangeError, TRUNCATION_MARGIN, marching_cubes};
+pub use ply::{encode_ply, write_ply};
+pub use tri_mesh::{EdgeReport, TriMesh};

@@ -1,0 +1,15 @@
+//! RGB-D scan readers: depth images, poses, intrinsics, four folder layouts, frame subsets.
+
+mod depth_image;
+mod frame_selection;
+#[allow(clippy::module_inception)]
+mod scan;
+mod scan_layout;
+mod text_matrix;
+mod tum;
+
+pub use depth_image::{DepthEncoding, DepthImage, DepthImageError};
+pub use frame_selection::{DEFAULT_SELECTION_SEED, FrameSelection, FrameSelectionError};
+pub use scan::{Frame, Scan, ScanError, ScanOptions, SkippedFrame};
+pub use scan_layout::ScanLayout;
+pub use tum::{FREIBURG_INTRINSICS, TUM_DEPTH_SCALE, TUM_MAX_TIME_DIFFERENCE, freiburg_camera};

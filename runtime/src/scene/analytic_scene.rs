@@ -1,0 +1,121 @@
+//! Analytic scenes: exact ray casting and exact signed distances, for tests and the demo.
+
+use crate::geometry::{CameraToWorld, PinholeIntrinsics, Vec3};
+use crate::scan::DepthImage;
+
+/// A solid with an exact signed distance and ray intersection (world metres).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// A ball.
+    Sphere {
+        /// Centre.
+        centre: Vec3,
+        /// Radius, > 0.
+        radius: f64,
+    },
+    /// An axis-aligned box.
+    Cuboid {
+        /// Centre.
+        centre: Vec3,
+        /// Half the edge lengths, each > 0.
+        half: Vec3,
+    },
+    /// Everything *outside* an axis-aligned box: the floor, walls and ceiling of a room seen from inside.
+    Room {
+        /// Centre of the free interior.
+        centre: Vec3,
+        /// Half the interior's edge lengths.
+        half: Vec3,
+    },
+}
+
+fn box_sdf(p: Vec3, c: Vec3, h: Vec3) -> f64 {
+    let q = Vec3::new((p.x - c.x).abs() - h.x, (p.y - c.y).abs() - h.y, (p.z - c.z).abs() - h.z);
+    let outside = Vec3::new(q.x.max(0.0), q.y.max(0.0), q.z.max(0.0)).norm();
+    outside + q.x.max(q.y).max(q.z).min(0.0)
+}
+
+/// Slab test: the parameter interval where the ray is inside the box.
+fn box_interval(o: Vec3, d: Vec3, c: Vec3, h: Vec3) -> Option<(f64, f64)> {
+    let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (oo, dd, cc, hh) in [(o.x, d.x, c.x, h.x), (o.y, d.y, c.y, h.y), (o.z, d.z, c.z, h.z)] {
+        if dd.abs() < 1e-15 {
+            if (oo - cc).abs() > hh {
+                return None;
+            }
+            continue;
+        }
+        let (a, b) = ((cc - hh - oo) / dd, (cc + hh - oo) / dd);
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
+    }
+    (t0 <= t1).then_some((t0, t1))
+}
+
+impl Shape {
+    /// Signed distance from `p` to the surface: negative inside the solid.
+    pub fn signed_distance(&self, p: Vec3) -> f64 {
+        match *self {
+            Shape::Sphere { centre, radius } => (p - centre).norm() - radius,
+            Shape::Cuboid { centre, half } => box_sdf(p, centre, half),
+            Shape::Room { centre, half } => -box_sdf(p, centre, half),
+        }
+    }
+
+    /// The smallest `t > 0` where `o + t·d` enters the solid.
+    pub fn intersect(&self, o: Vec3, d: Vec3) -> Option<f64> {
+        match *self {
+            Shape::Sphere { centre, radius } => {
+                let oc = o - centre;
+                let (a, b, c) = (d.dot(d), oc.dot(d), oc.dot(oc) - radius * radius);
+                let disc = b * b - a * c;
+                if disc < 0.0 {
+                    return None;
+                }
+                let s = disc.sqrt();
+                [(-b - s) / a, (-b + s) / a].into_iter().find(|&t| t > 0.0)
+            }
+            Shape::Cuboid { centre, half } => {
+                let (t0, _) = box_interval(o, d, centre, half)?;
+                (t0 > 0.0).then_some(t0)
+            }
+            Shape::Room { centre, half } => {
+                let (t0, t1) = box_interval(o, d, centre, half)?;
+                (t0 <= 0.0 && t1 > 0.0).then_some(t1)
+            }
+        }
+    }
+}
+
+/// A union of solids.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AnalyticScene {
+    /// The solids.
+    pub shapes: Vec<Shape>,
+}
+
+impl AnalyticScene {
+    /// Exact signed distance of the union (metres; negative inside any solid).
+    pub fn signed_distance(&self, p: Vec3) -> f64 {
+        self.shapes.iter().map(|s| s.signed_distance(p)).fold(f64::INFINITY, f64::min)
+    }
+
+    /// Ray-cast depth image (camera z, metres; 0 where nothing is hit within `max_depth`).
+    pub fn render_depth(&self, k: &PinholeIntrinsics, pose: &CameraToWorld, max_depth: f64) -> DepthImage {
+        let mut image = DepthImage::empty(k.width, k.height);
+        let r = pose.0.rotation;
+        let o = pose.centre();
+        for v in 0..k.height {
+            for u in 0..k.width {
+                let ray = k.ray(u as f64, v as f64);
+                let d = r.apply(Vec3::new(ray[0], ray[1], ray[2]));
+                // With d = R·(x, y, 1), the parameter t is the camera-z depth itself.
+                let t = self.shapes.iter().filter_map(|s| s.intersect(o, d)).fold(f64::INFINITY, f64::min);
+                if t.is_finite() && t <= max_depth {
+                    image.depth[(v * k.width + u) as usize] = t as f32;
+                }
+            }
+        }
+        image
+    }
+}
