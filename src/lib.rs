@@ -1,1 +1,12 @@
+//! # sgnn
+//!
+//! The SG-NN toolchain: training data, the sparse generative model and its self-supervised
+//! training in `burn`, export, and evaluation. Everything shared with inference (scan readers,
+//! fusion, TSDF files, meshing) lives in [`sgnn_runtime`], re-exported here as [`runtime`].
+//!
+//! * [`data`]: self-supervised training pairs — an input TSDF fused from a subset of a scan's
+//!   frames and a target TSDF fused from all of them, on one grid.
 
+pub mod data;
+
+pub use sgnn_runtime as runtime;

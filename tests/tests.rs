@@ -1,1 +1,14 @@
+//! The workspace's one integration-test binary (compile time is the scarce resource).
+//!
+//! Every test checks a result against a reference: analytic geometry, a naive re-computation,
+//! the Khronos glTF validator, or a read-back through an independent library.
 
+mod support;
+
+mod cli;
+mod fusion_analytic;
+mod gltf_output;
+mod kitchen;
+mod mesh_sphere;
+mod readers;
+mod tsdf_file;

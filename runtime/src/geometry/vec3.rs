@@ -187,6 +187,28 @@ impl Mat3 {
         }
     }
 
+    /// The unit quaternion `(x, y, z, w)` of a rotation matrix, with `w ≥ 0` (Shepperd's method).
+    pub fn to_quaternion(&self) -> [f64; 4] {
+        let r = &self.rows;
+        let trace = r[0][0] + r[1][1] + r[2][2];
+        let q = if trace > 0.0 {
+            let s = (trace + 1.0).sqrt() * 2.0;
+            [(r[2][1] - r[1][2]) / s, (r[0][2] - r[2][0]) / s, (r[1][0] - r[0][1]) / s, 0.25 * s]
+        } else if r[0][0] > r[1][1] && r[0][0] > r[2][2] {
+            let s = (1.0 + r[0][0] - r[1][1] - r[2][2]).sqrt() * 2.0;
+            [0.25 * s, (r[0][1] + r[1][0]) / s, (r[0][2] + r[2][0]) / s, (r[2][1] - r[1][2]) / s]
+        } else if r[1][1] > r[2][2] {
+            let s = (1.0 + r[1][1] - r[0][0] - r[2][2]).sqrt() * 2.0;
+            [(r[0][1] + r[1][0]) / s, 0.25 * s, (r[1][2] + r[2][1]) / s, (r[0][2] - r[2][0]) / s]
+        } else {
+            let s = (1.0 + r[2][2] - r[0][0] - r[1][1]).sqrt() * 2.0;
+            [(r[0][2] + r[2][0]) / s, (r[1][2] + r[2][1]) / s, 0.25 * s, (r[1][0] - r[0][1]) / s]
+        };
+        let n = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let sign = if q[3] < 0.0 { -1.0 } else { 1.0 };
+        q.map(|c| sign * c / n)
+    }
+
     /// The smallest rotation that takes unit vector `from` onto unit vector `to`.
     pub fn rotation_between(from: Vec3, to: Vec3) -> Mat3 {
         let c = from.dot(to).clamp(-1.0, 1.0);

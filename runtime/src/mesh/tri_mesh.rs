@@ -106,6 +106,26 @@ impl TriMesh {
         v
     }
 
+    /// Colours every vertex by its height (z, metres) over the mesh's z range: a blue → green →
+    /// yellow → red ramp, opaque. An empty mesh stays uncoloured.
+    pub fn color_by_height(&mut self) {
+        let Some((lo, hi)) = self.bounds() else { return };
+        let span = (hi[2] - lo[2]).max(1e-6);
+        const RAMP: [[f32; 3]; 4] = [[0.19, 0.35, 0.78], [0.30, 0.72, 0.42], [0.93, 0.82, 0.30], [0.85, 0.30, 0.22]];
+        let colors = self
+            .positions
+            .iter()
+            .map(|p| {
+                let t = ((p[2] - lo[2]) / span).clamp(0.0, 1.0) * 3.0;
+                let i = (t as usize).min(2);
+                let f = t - i as f32;
+                let c: [f32; 3] = std::array::from_fn(|k| RAMP[i][k] * (1.0 - f) + RAMP[i + 1][k] * f);
+                [(c[0] * 255.0).round() as u8, (c[1] * 255.0).round() as u8, (c[2] * 255.0).round() as u8, 255]
+            })
+            .collect();
+        self.colors = Some(colors);
+    }
+
     /// Axis-aligned bounds of the positions, `None` for an empty mesh.
     pub fn bounds(&self) -> Option<([f32; 3], [f32; 3])> {
         let first = *self.positions.first()?;

@@ -5,6 +5,7 @@ mod frame_selection;
 #[allow(clippy::module_inception)]
 mod scan;
 mod scan_layout;
+mod scan_writer;
 mod text_matrix;
 mod tum;
 
@@ -12,4 +13,6 @@ pub use depth_image::{DepthEncoding, DepthImage, DepthImageError};
 pub use frame_selection::{DEFAULT_SELECTION_SEED, FrameSelection, FrameSelectionError};
 pub use scan::{Frame, Scan, ScanError, ScanOptions, SkippedFrame};
 pub use scan_layout::ScanLayout;
+pub use scan_writer::{ScanWriteError, ScanWriter};
+pub use text_matrix::{read_camera_matrix, read_numbers};
 pub use tum::{FREIBURG_INTRINSICS, TUM_DEPTH_SCALE, TUM_MAX_TIME_DIFFERENCE, freiburg_camera};

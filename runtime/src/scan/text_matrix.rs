@@ -6,7 +6,7 @@ use super::ScanError;
 
 /// Reads all whitespace-separated numbers of a text file. `inf`/`-inf` parse (ScanNet marks
 /// lost tracking with them); anything else that is not a number is an error naming the file.
-pub(crate) fn read_numbers(path: &Path) -> Result<Vec<f64>, ScanError> {
+pub fn read_numbers(path: &Path) -> Result<Vec<f64>, ScanError> {
     let text = std::fs::read_to_string(path).map_err(|source| ScanError::Io { path: path.into(), source })?;
     text.split_whitespace()
         .enumerate()
@@ -33,7 +33,7 @@ pub(crate) fn read_matrix4(path: &Path) -> Result<[[f64; 4]; 4], ScanError> {
 }
 
 /// Reads a camera matrix K from a 3×3 or 4×4 (ScanNet) row-major text file: `(fx, fy, cx, cy)`.
-pub(crate) fn read_camera_matrix(path: &Path) -> Result<[f64; 4], ScanError> {
+pub fn read_camera_matrix(path: &Path) -> Result<[f64; 4], ScanError> {
     let v = read_numbers(path)?;
     let (fx, fy, cx, cy, skew) = match v.len() {
         9 => (v[0], v[4], v[2], v[5], v[1]),

@@ -1,1 +1,38 @@
-fn main() {}
+//! `sgnn-infer`: the portable SG-NN binary — fuse RGB-D scans into sparse TSDFs, mesh them,
+//! inspect files, and run the built-in demo.
+
+mod args;
+mod demo;
+mod fuse;
+mod info;
+mod mesh;
+mod report;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use args::{Cli, Command};
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    if let Some(n) = cli.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global()?;
+    }
+    match cli.command {
+        Command::Fuse(a) => fuse::run(a, cli.quiet),
+        Command::Mesh(a) => mesh::run(a, cli.quiet),
+        Command::Info(a) => info::run(a),
+        Command::Demo(a) => demo::run(a, cli.quiet),
+    }
+}

@@ -1,0 +1,148 @@
+//! Command-line arguments.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// The portable SG-NN runtime: RGB-D scan → sparse TSDF → mesh (GLB, metres, +Y up).
+#[derive(Debug, Parser)]
+#[command(name = "sgnn-infer", version, about, long_about = None)]
+pub struct Cli {
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true)]
+    pub threads: Option<usize>,
+    /// No progress bars and no summary on standard output.
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Fuse the depth frames of a scan folder into a sparse TSDF file (.tsdf).
+    Fuse(FuseArgs),
+    /// Extract the surface of a .tsdf file as a mesh (.glb or .ply).
+    Mesh(MeshArgs),
+    /// Print what a .tsdf file or a scan folder holds.
+    Info(InfoArgs),
+    /// Render the built-in demo room as a scan, fuse it and write a mesh.
+    Demo(DemoArgs),
+}
+
+/// Fusion parameters shared by `fuse` and `demo`.
+#[derive(Debug, Args)]
+pub struct FusionArgs {
+    /// Voxel edge, metres.
+    #[arg(long, default_value_t = 0.02, allow_negative_numbers = true)]
+    pub voxel_size: f32,
+    /// Truncation distance, voxels.
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub trunc: f32,
+    /// Depths below this are ignored, metres.
+    #[arg(long, default_value_t = 0.4)]
+    pub depth_min: f32,
+    /// Depths beyond this are ignored, metres.
+    #[arg(long, default_value_t = 4.0)]
+    pub depth_max: f32,
+    /// Do not carve free space (faster; every voxel outside the truncation band stays unobserved).
+    #[arg(long)]
+    pub no_carve: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct FuseArgs {
+    /// The scan folder.
+    pub scan: PathBuf,
+    /// Output sparse TSDF (.tsdf).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub fusion: FusionArgs,
+    /// Frames to fuse: all, every:K[+OFFSET], random:FRACTION[@SEED], block:START..END or block:FRACTION[@SEED].
+    #[arg(long, default_value = "all")]
+    pub frames: String,
+    /// Up direction: a file holding the gravity vector (pointing down, like 7-Scenes'
+    /// gravity-direction.txt) or an up vector x,y,z. Without it the world axes are kept.
+    #[arg(long)]
+    pub up: Option<String>,
+    /// Force a layout instead of detecting it.
+    #[arg(long, value_enum)]
+    pub layout: Option<LayoutArg>,
+    /// Depth camera intrinsics: fx,fy,cx,cy in pixels, fr1|fr2|fr3 (TUM), or a 3×3/4×4 matrix file.
+    #[arg(long)]
+    pub intrinsics: Option<String>,
+    /// Raw depth units per metre (default: the layout's, 1000 or TUM's 5000).
+    #[arg(long)]
+    pub depth_scale: Option<f64>,
+    /// Write a JSON summary here as well.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum LayoutArg {
+    /// depth/NNNNNN.png, pose/NNNNNN.txt, camera.json or intrinsics.txt.
+    Sgnn,
+    /// frame-NNNNNN.depth.png, frame-NNNNNN.pose.txt, camera-intrinsics.txt.
+    #[value(name = "7scenes")]
+    SevenScenes,
+    /// depth.txt, groundtruth.txt, depth/*.png (scale 5000).
+    Tum,
+    /// depth/N.png, pose/N.txt, intrinsic/intrinsic_depth.txt.
+    Scannet,
+}
+
+#[derive(Clone, Copy, Debug, Default, ValueEnum)]
+pub enum ColorArg {
+    /// No vertex colours.
+    #[default]
+    None,
+    /// Colour vertices by height.
+    Height,
+}
+
+#[derive(Debug, Args)]
+pub struct MeshArgs {
+    /// The sparse TSDF (.tsdf).
+    pub input: PathBuf,
+    /// Output mesh: .glb (glTF 2.0, metres, +Y up) or .ply (binary, the grid's z-up frame).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Vertex colours.
+    #[arg(long, value_enum, default_value_t = ColorArg::None)]
+    pub color: ColorArg,
+    /// Write a JSON summary here as well.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// A .tsdf file or a scan folder.
+    pub path: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output mesh (.glb or .ply).
+    #[arg(short, long, default_value = "demo.glb")]
+    pub output: PathBuf,
+    /// Number of frames rendered along the camera loop.
+    #[arg(long, default_value_t = 120)]
+    pub frames: usize,
+    /// Also write the rendered scan here (this project's folder layout).
+    #[arg(long)]
+    pub scan_dir: Option<PathBuf>,
+    /// Also write the fused TSDF here.
+    #[arg(long)]
+    pub tsdf: Option<PathBuf>,
+    #[command(flatten)]
+    pub fusion: FusionArgs,
+    /// Vertex colours.
+    #[arg(long, value_enum, default_value_t = ColorArg::Height)]
+    pub color: ColorArg,
+}

@@ -1,0 +1,71 @@
+//! `sgnn-infer demo`: the built-in default input — a furnished room rendered along a handheld
+//! loop, fused and meshed.
+
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use rayon::prelude::*;
+use sgnn_runtime::fusion::Integrator;
+use sgnn_runtime::geometry::{UpAlignment, Vec3};
+use sgnn_runtime::scan::{ScanLayout, ScanWriter};
+use sgnn_runtime::scene::{demo_camera, demo_room, demo_trajectory};
+use sgnn_runtime::tsdf::write_tsdf;
+
+use crate::args::DemoArgs;
+use crate::fuse::{fusion_params, volume_summary};
+use crate::mesh::{extract, mesh_rows, write_mesh};
+use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress};
+
+pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
+    let started = Instant::now();
+    let ext = check_output(&a.output, &["glb", "ply"])?;
+    if let Some(t) = &a.tsdf {
+        check_output(t, &["tsdf"])?;
+    }
+    if a.frames == 0 {
+        bail!("--frames must be at least 1");
+    }
+    let params = fusion_params(&a.fusion)?;
+    let scene = demo_room();
+    let camera = demo_camera();
+    let poses = demo_trajectory(a.frames);
+    let mut writer = match &a.scan_dir {
+        Some(d) => Some(ScanWriter::create(d, ScanLayout::Sgnn, camera)?),
+        None => None,
+    };
+    // The room is z-up already; the up vector is stated so that the TSDF records it.
+    let alignment = UpAlignment::from_up(Vec3::Z).context("up vector")?;
+    let mut integrator = Integrator::new(params, alignment)?;
+    let bar = progress(quiet, "scanning");
+    bar.set_length(poses.len() as u64);
+    for chunk in poses.chunks(16) {
+        let images: Vec<_> = chunk.par_iter().map(|p| scene.render_depth(&camera, p, 8.0)).collect();
+        for (image, pose) in images.iter().zip(chunk) {
+            if let Some(w) = writer.as_mut() {
+                w.push(image, pose)?;
+            }
+            integrator.integrate(image, &camera, pose);
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    if let Some(w) = writer {
+        w.finish()?;
+    }
+    let volume = integrator.into_volume();
+    if let Some(t) = &a.tsdf {
+        let source = serde_json::json!({ "scan": "built-in demo room", "frames_used": poses.len(), "fusion": params });
+        write_tsdf(t, &volume, source)?;
+    }
+    let mesh = extract(&volume, a.color)?;
+    write_mesh(&a.output, &ext, &mesh)?;
+    let (vrows, _) = volume_summary(&volume);
+    let mut rows = vec![("scene", format!("built-in demo room, {} frames {}×{}", poses.len(), camera.width, camera.height))];
+    rows.extend(vrows);
+    rows.extend(mesh_rows(&mesh));
+    rows.push(("time", format!("{:.2} s", started.elapsed().as_secs_f64())));
+    rows.push(("peak memory", mib(peak_rss_bytes())));
+    rows.push(("output", a.output.display().to_string()));
+    print_rows(quiet, "demo", &rows);
+    Ok(())
+}

@@ -1,0 +1,174 @@
+//! `sgnn-infer fuse`: scan folder → `.tsdf`.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, anyhow, bail};
+use serde_json::json;
+use sgnn_runtime::fusion::{FusionParams, TsdfVolume, fuse_scan};
+use sgnn_runtime::geometry::{UpAlignment, Vec3};
+use sgnn_runtime::scan::{FrameSelection, Scan, ScanLayout, ScanOptions, freiburg_camera, read_camera_matrix, read_numbers};
+use sgnn_runtime::tsdf::write_tsdf;
+
+use crate::args::{FuseArgs, FusionArgs, LayoutArg};
+use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress, write_summary};
+
+/// The validated fusion parameters of the flags.
+pub fn fusion_params(a: &FusionArgs) -> anyhow::Result<FusionParams> {
+    let params = FusionParams {
+        voxel_size: a.voxel_size,
+        truncation_voxels: a.trunc,
+        depth_min: a.depth_min,
+        depth_max: a.depth_max,
+        carve_free_space: !a.no_carve,
+        ..FusionParams::default()
+    };
+    params.validate()?;
+    Ok(params)
+}
+
+fn parse_vector(s: &str) -> Option<Vec3> {
+    let v: Vec<f64> = s.split(',').map(|t| t.trim().parse::<f64>()).collect::<Result<_, _>>().ok()?;
+    (v.len() == 3).then(|| Vec3::new(v[0], v[1], v[2]))
+}
+
+/// `--up`: a gravity file (pointing down) or an up vector `x,y,z`.
+pub fn parse_up(up: Option<&str>) -> anyhow::Result<UpAlignment> {
+    let Some(s) = up else { return Ok(UpAlignment::NONE) };
+    let path = Path::new(s);
+    if path.is_file() {
+        let v = read_numbers(path)?;
+        if v.len() != 3 {
+            bail!("{}: a gravity direction needs 3 numbers, found {}", path.display(), v.len());
+        }
+        return UpAlignment::from_gravity(Vec3::new(v[0], v[1], v[2]))
+            .ok_or_else(|| anyhow!("{}: gravity direction {v:?} is zero or not finite", path.display()));
+    }
+    let v = parse_vector(s).ok_or_else(|| anyhow!("--up {s:?}: neither a file nor an up vector x,y,z"))?;
+    UpAlignment::from_up(v).ok_or_else(|| anyhow!("--up {s:?}: the up vector is zero or not finite"))
+}
+
+/// `--intrinsics`: `fx,fy,cx,cy`, `fr1|fr2|fr3`, or a matrix file.
+fn parse_intrinsics(s: &str) -> anyhow::Result<[f64; 4]> {
+    let path = Path::new(s);
+    if path.is_file() {
+        return Ok(read_camera_matrix(path)?);
+    }
+    if let Some(k) = freiburg_camera(s) {
+        return Ok(k);
+    }
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| anyhow!("--intrinsics {s:?}: expected fx,fy,cx,cy, fr1|fr2|fr3 or a camera matrix file"))?;
+    match v.as_slice() {
+        &[fx, fy, cx, cy] => Ok([fx, fy, cx, cy]),
+        _ => bail!("--intrinsics {s:?}: expected 4 numbers fx,fy,cx,cy, found {}", v.len()),
+    }
+}
+
+fn layout(l: LayoutArg) -> ScanLayout {
+    match l {
+        LayoutArg::Sgnn => ScanLayout::Sgnn,
+        LayoutArg::SevenScenes => ScanLayout::SevenScenes,
+        LayoutArg::Tum => ScanLayout::Tum,
+        LayoutArg::Scannet => ScanLayout::ScanNet,
+    }
+}
+
+/// Voxel counts of a volume as summary rows and JSON.
+pub fn volume_summary(volume: &TsdfVolume) -> (Vec<(&'static str, String)>, serde_json::Value) {
+    let s = volume.stats();
+    let rows = vec![
+        ("blocks (8³)", format!("{} allocated, {} with distances", s.blocks, s.band_blocks)),
+        ("voxels", format!("{} with a fused distance", s.fused_voxels)),
+        ("  near surface", format!("{} (|sdf| ≤ 1 voxel)", s.near_surface)),
+        ("  known empty", format!("{} (fused > 1 voxel, or carved free space)", s.known_empty)),
+        ("  behind surface", format!("{} (unobserved for training)", s.behind_surface)),
+    ];
+    (rows, serde_json::to_value(s).unwrap_or_default())
+}
+
+pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
+    let started = Instant::now();
+    check_output(&a.output, &["tsdf"])?;
+    let params = fusion_params(&a.fusion)?;
+    let selection: FrameSelection = a.frames.parse()?;
+    let alignment = parse_up(a.up.as_deref())?;
+    let options = ScanOptions {
+        layout: a.layout.map(layout),
+        intrinsics: a.intrinsics.as_deref().map(parse_intrinsics).transpose()?,
+        depth_scale: a.depth_scale,
+        ..ScanOptions::default()
+    };
+    let scan = Scan::open(&a.scan, &options)?;
+    for s in &scan.skipped {
+        log::info!("{}: frame {} skipped: {}", scan.root.display(), s.name, s.reason);
+    }
+    let bar = progress(quiet, "fusing");
+    let (volume, report) = fuse_scan(&scan, &selection, params, alignment, &bar).context("fusion failed")?;
+    bar.finish_and_clear();
+    let k = &scan.intrinsics;
+    let source = json!({
+        "scan": scan.root.display().to_string(),
+        "layout": scan.layout.name(),
+        "frames": selection.to_string(),
+        "frames_used": report.frames_used,
+        "frames_skipped": report.frames_skipped,
+        "intrinsics": { "width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy },
+        "depth_scale": scan.encoding.scale,
+        "fusion": params,
+        "generator": concat!("sgnn-infer ", env!("CARGO_PKG_VERSION")),
+    });
+    let t = Instant::now();
+    write_tsdf(&a.output, &volume, source)?;
+    let seconds_write = t.elapsed().as_secs_f64();
+    let seconds = started.elapsed().as_secs_f64();
+    let peak = peak_rss_bytes();
+    let (mut rows, stats) = volume_summary(&volume);
+    let fps = report.frames_used as f64 / report.seconds_integrate.max(1e-9);
+    let mut head = vec![
+        ("scan", format!("{} ({} layout, {}×{})", scan.root.display(), scan.layout.name(), k.width, k.height)),
+        ("frames", format!("{} used, {} skipped (invalid pose), {} not selected ({selection})", report.frames_used, report.frames_skipped, report.frames_unselected)),
+        ("grid", format!("{} m voxels, truncation {} voxels, {}", params.voxel_size, params.truncation_voxels, up_text(&alignment))),
+    ];
+    head.append(&mut rows);
+    head.push(("time", format!("{seconds:.2} s total: load {:.2} s, integrate {:.2} s ({fps:.1} frames/s), write {seconds_write:.2} s", report.seconds_load, report.seconds_integrate)));
+    head.push(("peak memory", mib(peak)));
+    head.push(("output", a.output.display().to_string()));
+    print_rows(quiet, "fused", &head);
+    if let Some(p) = &a.summary_json {
+        let summary = json!({
+            "command": "fuse",
+            "scan": scan.root.display().to_string(),
+            "layout": scan.layout.name(),
+            "output": a.output.display().to_string(),
+            "frames_used": report.frames_used,
+            "frames_skipped": report.frames_skipped,
+            "frames_unselected": report.frames_unselected,
+            "voxel_size": params.voxel_size,
+            "truncation_voxels": params.truncation_voxels,
+            "depth_min": params.depth_min,
+            "depth_max": params.depth_max,
+            "threads": rayon::current_num_threads(),
+            "voxels": volume.stats().fused_voxels,
+            "stats": stats,
+            "seconds_load": report.seconds_load,
+            "seconds_integrate": report.seconds_integrate,
+            "seconds_write": seconds_write,
+            "seconds": seconds,
+            "frames_per_second": fps,
+            "peak_rss_bytes": peak,
+        });
+        write_summary(p, &summary)?;
+    }
+    Ok(())
+}
+
+pub fn up_text(a: &UpAlignment) -> String {
+    match a.up {
+        Some(u) => format!("world up ({:.3}, {:.3}, {:.3}) rotated to +z", u.x, u.y, u.z),
+        None => "world axes kept".into(),
+    }
+}

@@ -1,0 +1,100 @@
+//! `sgnn-infer info`: what a `.tsdf` file or a scan folder holds.
+
+use anyhow::bail;
+use serde_json::json;
+use sgnn_runtime::scan::{Scan, ScanOptions};
+use sgnn_runtime::tsdf::{read_tsdf, read_tsdf_header};
+
+use crate::args::InfoArgs;
+use crate::fuse::volume_summary;
+use crate::report::print_rows;
+
+pub fn run(a: InfoArgs) -> anyhow::Result<()> {
+    if a.path.is_dir() {
+        return scan_info(a);
+    }
+    if !a.path.is_file() {
+        bail!("{}: no such file or folder", a.path.display());
+    }
+    let header = read_tsdf_header(&a.path)?;
+    let file = read_tsdf(&a.path)?;
+    let (rows, stats) = volume_summary(&file.volume);
+    if a.json {
+        let v = json!({ "path": a.path.display().to_string(), "header": header, "stats": stats });
+        println!("{v:#}");
+        return Ok(());
+    }
+    let m = header.grid_to_world;
+    let mut head = vec![
+        ("format", format!("{} version {}", header.format, header.version)),
+        ("voxel size", format!("{} m", header.voxel_size_m)),
+        ("truncation", format!("{} voxels ({:.3} m)", header.truncation_voxels, header.truncation_voxels * header.voxel_size_m)),
+        ("distances", format!("{} units, axis order {}", header.sdf_unit, header.axis_order)),
+        (
+            "up",
+            match header.up_vector_world {
+                Some(u) => format!("world ({:.4}, {:.4}, {:.4}) is grid +z", u[0], u[1], u[2]),
+                None => "world axes kept".into(),
+            },
+        ),
+        ("grid to world", format!("{:?} {:?} {:?} {:?}", m[0], m[1], m[2], m[3])),
+        ("free blocks", header.free_blocks.to_string()),
+    ];
+    head.extend(rows);
+    if let Some((lo, hi)) = bounds(&file.volume) {
+        head.push(("index bounds", format!("{lo:?} ..= {hi:?}")));
+    }
+    if !header.source.is_null() {
+        head.push(("source", header.source.to_string()));
+    }
+    print_rows(false, &a.path.display().to_string(), &head);
+    Ok(())
+}
+
+fn bounds(volume: &sgnn_runtime::fusion::TsdfVolume) -> Option<([i32; 3], [i32; 3])> {
+    let b = volume.blocks();
+    let first = b.first()?.coord;
+    let (lo, hi) = b.iter().fold((first, first), |(lo, hi), blk| {
+        (std::array::from_fn(|k| lo[k].min(blk.coord[k])), std::array::from_fn(|k| hi[k].max(blk.coord[k])))
+    });
+    Some((lo.map(|c| c * 8), hi.map(|c| c * 8 + 7)))
+}
+
+fn scan_info(a: InfoArgs) -> anyhow::Result<()> {
+    let scan = Scan::open(&a.path, &ScanOptions::default())?;
+    let k = &scan.intrinsics;
+    if a.json {
+        let v = json!({
+            "path": scan.root.display().to_string(),
+            "layout": scan.layout.name(),
+            "frames": scan.frames.len(),
+            "skipped": scan.skipped.len(),
+            "intrinsics": { "width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy },
+            "depth_scale": scan.encoding.scale,
+            "depth_invalid": scan.encoding.invalid,
+        });
+        println!("{v:#}");
+        return Ok(());
+    }
+    let mut rows = vec![
+        ("layout", scan.layout.name().to_string()),
+        ("frames", format!("{} with valid poses, {} skipped", scan.frames.len(), scan.skipped.len())),
+        ("camera", format!("{}×{}, fx {} fy {} cx {} cy {}", k.width, k.height, k.fx, k.fy, k.cx, k.cy)),
+        (
+            "depth",
+            format!(
+                "{} units per metre, 0{} = invalid",
+                scan.encoding.scale,
+                scan.encoding.invalid.map(|v| format!(" and {v}")).unwrap_or_default()
+            ),
+        ),
+    ];
+    if let (Some(f), Some(l)) = (scan.frames.first(), scan.frames.last()) {
+        rows.push(("first/last", format!("{} … {}", f.name, l.name)));
+    }
+    for s in scan.skipped.iter().take(5) {
+        rows.push(("skipped", format!("{}: {}", s.name, s.reason)));
+    }
+    print_rows(false, &a.path.display().to_string(), &rows);
+    Ok(())
+}

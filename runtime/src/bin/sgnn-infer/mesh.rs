@@ -1,0 +1,87 @@
+//! `sgnn-infer mesh`: `.tsdf` → `.glb` / `.ply`.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Context;
+use serde_json::json;
+use sgnn_runtime::fusion::TsdfVolume;
+use sgnn_runtime::mesh::{TriMesh, marching_cubes, write_glb, write_ply};
+use sgnn_runtime::tsdf::read_tsdf;
+
+use crate::args::{ColorArg, MeshArgs};
+use crate::report::{check_output, mib, peak_rss_bytes, print_rows, spinner, write_summary};
+
+pub const GENERATOR: &str = concat!("sgnn-infer ", env!("CARGO_PKG_VERSION"));
+
+/// Extracts the mesh of `volume`, coloured as asked.
+pub fn extract(volume: &TsdfVolume, color: ColorArg) -> anyhow::Result<TriMesh> {
+    let mut mesh = marching_cubes(volume).context("marching cubes failed")?;
+    if let ColorArg::Height = color {
+        mesh.color_by_height();
+    }
+    Ok(mesh)
+}
+
+/// Writes `mesh` as `.glb` or `.ply` by the extension `ext` of `path`.
+pub fn write_mesh(path: &Path, ext: &str, mesh: &TriMesh) -> anyhow::Result<()> {
+    match ext {
+        "ply" => write_ply(path, mesh)?,
+        _ => write_glb(path, mesh, GENERATOR)?,
+    }
+    Ok(())
+}
+
+/// Mesh summary rows.
+pub fn mesh_rows(mesh: &TriMesh) -> Vec<(&'static str, String)> {
+    let edges = mesh.edge_report();
+    let components = mesh.component_sizes();
+    let mut rows = vec![
+        ("triangles", format!("{} ({} vertices, {:.2} m² area)", mesh.triangle_count(), mesh.positions.len(), mesh.area())),
+        ("components", format!("{} (largest {} triangles)", components.len(), components.first().copied().unwrap_or(0))),
+        ("open edges", format!("{} (at the edge of what was observed)", edges.boundary)),
+    ];
+    if let Some((lo, hi)) = mesh.bounds() {
+        rows.push(("extent", format!("{:.2} × {:.2} × {:.2} m (grid frame, z up)", hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])));
+    }
+    rows
+}
+
+pub fn run(a: MeshArgs, quiet: bool) -> anyhow::Result<()> {
+    let started = Instant::now();
+    let ext = check_output(&a.output, &["glb", "ply"])?;
+    let spin = spinner(quiet, "reading TSDF");
+    let file = read_tsdf(&a.input)?;
+    spin.set_message("marching cubes");
+    let t = Instant::now();
+    let mesh = extract(&file.volume, a.color).with_context(|| a.input.display().to_string())?;
+    let seconds_mesh = t.elapsed().as_secs_f64();
+    spin.set_message("writing");
+    write_mesh(&a.output, &ext, &mesh)?;
+    spin.finish_and_clear();
+    let seconds = started.elapsed().as_secs_f64();
+    let peak = peak_rss_bytes();
+    let mut rows = vec![("input", a.input.display().to_string())];
+    rows.extend(mesh_rows(&mesh));
+    rows.push(("time", format!("{seconds:.2} s total, marching cubes {seconds_mesh:.3} s")));
+    rows.push(("peak memory", mib(peak)));
+    rows.push(("output", a.output.display().to_string()));
+    print_rows(quiet, "meshed", &rows);
+    if let Some(p) = &a.summary_json {
+        let summary = json!({
+            "command": "mesh",
+            "input": a.input.display().to_string(),
+            "output": a.output.display().to_string(),
+            "triangles": mesh.triangle_count(),
+            "vertices": mesh.positions.len(),
+            "area_m2": mesh.area(),
+            "boundary_edges": mesh.edge_report().boundary,
+            "threads": rayon::current_num_threads(),
+            "seconds_mesh": seconds_mesh,
+            "seconds": seconds,
+            "peak_rss_bytes": peak,
+        });
+        write_summary(p, &summary)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Runs every test of the workspace — the README's test command, and what CI (.ci/run) calls.
+#
+# Installs what the tests need into ignored folders of the project (.tools/: the Khronos glTF
+# validator from npm), then checks that sgnn-runtime does not depend on burn, formatting, lints,
+# docs, and runs the test suite. Set CARGO_TARGET_DIR to reuse a build directory.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+GLTF_VALIDATOR_VERSION=2.0.0-dev.3.10
+step() { printf '\n== %s\n' "$*"; }
+
+step "tools: gltf-validator $GLTF_VALIDATOR_VERSION (npm, into .tools/)"
+if ! grep -q "\"version\": \"$GLTF_VALIDATOR_VERSION\"" .tools/node_modules/gltf-validator/package.json 2>/dev/null; then
+  mkdir -p .tools
+  npm install --prefix .tools --no-save --no-audit --no-fund --loglevel=error "gltf-validator@$GLTF_VALIDATOR_VERSION"
+fi
+export SGNN_REQUIRE_VALIDATOR=1
+
+step "sgnn-runtime must not depend on burn"
+if cargo tree -p sgnn-runtime --edges normal,build --prefix none | grep -i burn; then
+  echo "error: sgnn-runtime depends on burn (cargo tree -p sgnn-runtime)" >&2
+  exit 1
+fi
+
+step "cargo fmt --check"
+cargo fmt --all --check
+
+step "cargo clippy -D warnings"
+cargo clippy --workspace --all-targets --quiet -- -D warnings
+
+step "cargo doc (warnings are errors)"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
+
+step "cargo test"
+cargo test --workspace -- "$@"

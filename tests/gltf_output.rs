@@ -1,0 +1,104 @@
+//! GLB output: Khronos validator clean, and read back identically with the `gltf` crate.
+//! PLY output: header and payload as written.
+
+use sgnn_runtime::fusion::{FusionParams, Integrator};
+use sgnn_runtime::geometry::{UpAlignment, Vec3};
+use sgnn_runtime::mesh::{TriMesh, encode_ply, marching_cubes, write_glb, z_up_to_gltf};
+use sgnn_runtime::scene::{demo_camera, demo_room, demo_trajectory};
+
+use crate::support::{Scratch, assert_valid_gltf};
+
+/// The demo room fused from 24 frames: walls, furniture, open boundaries.
+pub fn demo_mesh() -> TriMesh {
+    let scene = demo_room();
+    let k = demo_camera();
+    let mut fusion = Integrator::new(FusionParams::default(), UpAlignment::from_up(Vec3::Z).expect("up")).expect("params");
+    for p in demo_trajectory(24) {
+        fusion.integrate(&scene.render_depth(&k, &p, 8.0), &k, &p);
+    }
+    marching_cubes(fusion.volume()).expect("mesh")
+}
+
+fn read_back(bytes: &[u8]) -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<u32>, Option<Vec<[u8; 4]>>, ([f32; 3], [f32; 3])) {
+    let glb = gltf::Gltf::from_slice(bytes).expect("gltf parses");
+    let blob = glb.blob.clone().expect("binary chunk");
+    let doc = &glb.document;
+    assert_eq!(doc.meshes().count(), 1);
+    assert_eq!(doc.scenes().count(), 1);
+    let mesh = doc.meshes().next().expect("mesh");
+    let prim = mesh.primitives().next().expect("primitive");
+    assert_eq!(prim.mode(), gltf::mesh::Mode::Triangles);
+    let pos_acc = prim.get(&gltf::Semantic::Positions).expect("POSITION");
+    let bb = prim.bounding_box();
+    let reader = prim.reader(|_| Some(&blob[..]));
+    let positions: Vec<[f32; 3]> = reader.read_positions().expect("positions").collect();
+    let normals: Vec<[f32; 3]> = reader.read_normals().expect("normals").collect();
+    let indices: Vec<u32> = reader.read_indices().expect("indices").into_u32().collect();
+    let colors = reader.read_colors(0).map(|c| c.into_rgba_u8().collect());
+    assert_eq!(pos_acc.count(), positions.len());
+    (positions, normals, indices, colors, (bb.min, bb.max))
+}
+
+fn check_round_trip(mesh: &TriMesh, name: &str) {
+    let dir = Scratch::new(name);
+    let path = dir.path("mesh.glb");
+    write_glb(&path, mesh, "sgnn tests").expect("write glb");
+    assert_eq!(dir.files(), vec!["mesh.glb".to_string()], "no temporary file left");
+    assert_valid_gltf(&path);
+    let bytes = std::fs::read(&path).expect("read");
+    let (positions, normals, indices, colors, (min, max)) = read_back(&bytes);
+    let expected: Vec<[f32; 3]> = mesh.positions.iter().map(|&p| z_up_to_gltf(p)).collect();
+    assert_eq!(positions, expected, "positions (metres, +Y up)");
+    assert_eq!(normals, mesh.normals.iter().map(|&n| z_up_to_gltf(n)).collect::<Vec<_>>());
+    assert_eq!(indices, mesh.triangles.iter().flatten().copied().collect::<Vec<_>>());
+    assert_eq!(colors, mesh.colors);
+    // min/max of POSITION are the exact bounds.
+    for k in 0..3 {
+        assert_eq!(min[k], expected.iter().map(|p| p[k]).fold(f32::MAX, f32::min));
+        assert_eq!(max[k], expected.iter().map(|p| p[k]).fold(f32::MIN, f32::max));
+    }
+    // +Y up: the demo room's floor (z = 0) is glTF y = 0 and its ceiling is at y = 2.6.
+    assert!(min[1] > -0.05 && max[1] < 2.65, "y range {}..{}", min[1], max[1]);
+}
+
+#[test]
+fn glb_is_valid_and_reads_back_identically() {
+    check_round_trip(&demo_mesh(), "glb-plain");
+}
+
+#[test]
+fn glb_with_colours_is_valid_and_reads_back_identically() {
+    let mut mesh = demo_mesh();
+    mesh.color_by_height();
+    check_round_trip(&mesh, "glb-colour");
+}
+
+/// Right-handedness and winding survive the axis change: the mesh's signed volume is the same
+/// after (x, y, z) → (x, z, −y), a proper rotation.
+#[test]
+fn gltf_axis_change_is_a_rotation() {
+    let p = [[1.0f32, 2.0, 3.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]];
+    let q: Vec<[f32; 3]> = p.iter().map(|&v| z_up_to_gltf(v)).collect();
+    assert_eq!(q[1], [0.0, 1.0, 0.0], "+z (up) → +Y");
+    let det = |a: [f32; 3], b: [f32; 3], c: [f32; 3]| {
+        a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0])
+    };
+    assert_eq!(det(p[3], p[2], p[1]), det(q[3], q[2], q[1]));
+}
+
+#[test]
+fn ply_header_and_payload() {
+    let mesh = demo_mesh();
+    let bytes = encode_ply(&mesh);
+    let end = bytes.windows(11).position(|w| w == b"end_header\n").expect("end_header") + 11;
+    let header = std::str::from_utf8(&bytes[..end]).expect("ascii header");
+    assert!(header.starts_with("ply\nformat binary_little_endian 1.0\n"), "{header}");
+    assert!(header.contains(&format!("element vertex {}\n", mesh.positions.len())), "{header}");
+    assert!(header.contains(&format!("element face {}\n", mesh.triangle_count())), "{header}");
+    let vertex_props = header.lines().filter(|l| l.starts_with("property float")).count();
+    let per_vertex = vertex_props * 4 + if header.contains("property uchar red") { 4 } else { 0 };
+    assert_eq!(bytes.len() - end, mesh.positions.len() * per_vertex + mesh.triangle_count() * 13, "payload size");
+    // First vertex, as written.
+    let x = f32::from_le_bytes(bytes[end..end + 4].try_into().expect("4 bytes"));
+    assert_eq!(x, mesh.positions[0][0]);
+}

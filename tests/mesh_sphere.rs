@@ -1,0 +1,59 @@
+//! Marching cubes against the analytic sphere: closed, outward, area within 1 % of 4πr².
+
+use sgnn_runtime::fusion::FusionParams;
+use sgnn_runtime::geometry::Vec3;
+use sgnn_runtime::mesh::{TriMesh, marching_cubes};
+use sgnn_runtime::scene::{AnalyticScene, Shape};
+
+use crate::support::{fuse_scene, orbit};
+
+fn sphere_mesh(radius: f64, voxel: f32) -> (TriMesh, Vec3) {
+    let centre = Vec3::new(0.013, -0.027, 0.031);
+    let scene = AnalyticScene { shapes: vec![Shape::Sphere { centre, radius }] };
+    let params = FusionParams { voxel_size: voxel, ..FusionParams::default() };
+    let volume = fuse_scene(&scene, &orbit(centre.to_array(), radius * 4.0), params);
+    (marching_cubes(&volume).expect("in range"), centre)
+}
+
+#[test]
+fn sphere_mesh_is_closed_outward_and_has_the_right_area() {
+    let radius = 0.3; // 15 voxels at 2 cm
+    let (mesh, centre) = sphere_mesh(radius, 0.02);
+    let edges = mesh.edge_report();
+    assert!(edges.is_closed(), "{edges:?}");
+    assert_eq!(mesh.component_sizes().len(), 1, "one connected surface");
+    let exact_area = 4.0 * std::f64::consts::PI * radius * radius;
+    let area_err = (mesh.area() - exact_area) / exact_area;
+    let exact_volume = 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+    let vol_err = (mesh.signed_volume() - exact_volume) / exact_volume;
+    eprintln!("sphere r=15 voxels: {} triangles, area error {:+.3} %, volume error {:+.3} %", mesh.triangle_count(), area_err * 100.0, vol_err * 100.0);
+    assert!(area_err.abs() < 0.01, "area {} vs 4πr² = {exact_area}", mesh.area());
+    // Positive signed volume ⇔ counter-clockwise seen from outside.
+    assert!(vol_err.abs() < 0.02, "volume {} vs {exact_volume}", mesh.signed_volume());
+    // Vertices on the sphere, unit normals pointing away from the centre.
+    for (p, n) in mesh.positions.iter().zip(&mesh.normals) {
+        let d = Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64) - centre;
+        assert!((d.norm() - radius).abs() < 0.2 * 0.02, "vertex {p:?} is {} from the centre", d.norm());
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        assert!((len - 1.0).abs() < 1e-4, "normal {n:?} not unit");
+        let cos = (n[0] as f64 * d.x + n[1] as f64 * d.y + n[2] as f64 * d.z) / d.norm();
+        assert!(cos > 0.95, "normal {n:?} at {p:?} points {cos:.3} outward");
+    }
+    // Vertices are shared along edges: a closed genus-0 mesh has V − E + F = 2.
+    let (v, f) = (mesh.positions.len() as i64, mesh.triangle_count() as i64);
+    assert_eq!(v - 3 * f / 2 + f, 2, "Euler characteristic");
+}
+
+/// The area converges as the sphere grows relative to the voxel.
+#[test]
+fn sphere_area_error_shrinks_with_resolution() {
+    let err = |r: f64| {
+        let (mesh, _) = sphere_mesh(r, 0.02);
+        let exact = 4.0 * std::f64::consts::PI * r * r;
+        ((mesh.area() - exact) / exact).abs()
+    };
+    let (coarse, fine) = (err(0.12), err(0.4));
+    eprintln!("area error: r = 6 voxels {:.3} %, r = 20 voxels {:.3} %", coarse * 100.0, fine * 100.0);
+    assert!(fine < coarse, "finer sampling must not be worse");
+    assert!(fine < 0.01);
+}
