@@ -52,7 +52,7 @@ fn demo_fuse_mesh_info_round_trip() {
     let i: serde_json::Value = serde_json::from_slice(&info.stdout).expect("info json");
     let b = i["stats"]["fused_voxels"].as_f64().expect("fused voxels");
     assert!((a - b).abs() / b < 0.01, "{a} vs {b}");
-    assert_eq!(i["header"]["voxel_size_m"], 0.02);
+    assert!((i["header"]["voxel_size_m"].as_f64().expect("voxel size") - 0.02).abs() < 1e-7);
     assert_eq!(i["header"]["up_vector_world"], serde_json::json!([0.0, 0.0, 1.0]));
 
     let text = run_infer(&["info", s(&fused)]);

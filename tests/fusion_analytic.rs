@@ -33,9 +33,9 @@ fn sphere_scene() -> (AnalyticScene, Vec3, f64) {
     (AnalyticScene { shapes: vec![Shape::Sphere { centre, radius }] }, centre, radius)
 }
 
-/// Noise-free depth from 46 views all around: within 1 voxel of the surface the fused distance is
-/// within 0.35 voxels of the exact one (projective distances along oblique rays overestimate the
-/// Euclidean distance; the running average over views keeps it small).
+/// Noise-free depth from 46 views all around: within 1 voxel of the surface the point-to-plane
+/// fused distance is within 0.15 voxels of the exact one (mean ≤ 0.05). The plain projective
+/// distance, for comparison, is off by up to ≈ 1.1 voxels (mean ≈ 0.57): oblique rays overestimate.
 #[test]
 fn sphere_fusion_matches_exact_distance() {
     let (scene, centre, _) = sphere_scene();
@@ -45,8 +45,13 @@ fn sphere_fusion_matches_exact_distance() {
     eprintln!("sphere: {n} voxels within 1 voxel of the surface, |fused − exact| max {max:.3}, mean {mean:.3} voxels");
     // 4πr² / voxel² ≈ 2827 voxels per voxel-thick shell; the 2-voxel-thick band holds ~5600.
     assert!(n > 4500, "only {n} near-surface voxels fused");
-    assert!(max <= 0.35, "max error {max} voxels");
-    assert!(mean <= 0.1, "mean error {mean} voxels");
+    assert!(max <= 0.15, "max error {max} voxels");
+    assert!(mean <= 0.05, "mean error {mean} voxels");
+    let projective = FusionParams { point_to_plane: false, ..params };
+    let volume = fuse_scene(&scene, &orbit(centre.to_array(), 1.2), projective);
+    let (p_max, p_mean, _) = near_surface_error(&volume, &scene, 1.0);
+    eprintln!("sphere, projective distances: max {p_max:.3}, mean {p_mean:.3} voxels");
+    assert!(p_mean > 3.0 * mean, "point-to-plane must be clearly more accurate");
 }
 
 /// Known state: deep inside is unobserved, free space between the cameras and the sphere is known
@@ -82,7 +87,7 @@ fn sphere_known_state() {
 }
 
 /// A box seen from all around: near its faces (away from edges, where the projective distance of
-/// an oblique ray measures to the wrong face) the fused distance is within 0.35 voxels of exact.
+/// an oblique ray measures to the wrong face) the fused distance is within 0.05 voxels of exact.
 #[test]
 fn box_fusion_matches_exact_distance() {
     let centre = Vec3::new(0.011, 0.007, -0.013);
@@ -107,5 +112,5 @@ fn box_fusion_matches_exact_distance() {
     }
     eprintln!("box: {n} voxels near faces, max |fused − exact| {max:.3} voxels");
     assert!(n > 600, "only {n} voxels tested");
-    assert!(max <= 0.35, "max error {max} voxels");
+    assert!(max <= 0.05, "max error {max} voxels");
 }

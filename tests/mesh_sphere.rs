@@ -11,7 +11,7 @@ fn sphere_mesh(radius: f64, voxel: f32) -> (TriMesh, Vec3) {
     let centre = Vec3::new(0.013, -0.027, 0.031);
     let scene = AnalyticScene { shapes: vec![Shape::Sphere { centre, radius }] };
     let params = FusionParams { voxel_size: voxel, ..FusionParams::default() };
-    let volume = fuse_scene(&scene, &orbit(centre.to_array(), radius * 4.0), params);
+    let volume = fuse_scene(&scene, &orbit(centre.to_array(), (radius * 4.0).max(1.0)), params);
     (marching_cubes(&volume).expect("in range"), centre)
 }
 
@@ -26,7 +26,12 @@ fn sphere_mesh_is_closed_outward_and_has_the_right_area() {
     let area_err = (mesh.area() - exact_area) / exact_area;
     let exact_volume = 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
     let vol_err = (mesh.signed_volume() - exact_volume) / exact_volume;
-    eprintln!("sphere r=15 voxels: {} triangles, area error {:+.3} %, volume error {:+.3} %", mesh.triangle_count(), area_err * 100.0, vol_err * 100.0);
+    eprintln!(
+        "sphere r=15 voxels: {} triangles, area error {:+.3} %, volume error {:+.3} %",
+        mesh.triangle_count(),
+        area_err * 100.0,
+        vol_err * 100.0
+    );
     assert!(area_err.abs() < 0.01, "area {} vs 4πr² = {exact_area}", mesh.area());
     // Positive signed volume ⇔ counter-clockwise seen from outside.
     assert!(vol_err.abs() < 0.02, "volume {} vs {exact_volume}", mesh.signed_volume());

@@ -55,7 +55,8 @@ fn every_layout_reads_back_what_was_written() {
             }
         }
         let (volume, report) =
-            fuse_scan(&scan, &FrameSelection::All, FusionParams::default(), UpAlignment::NONE, &indicatif::ProgressBar::hidden()).expect("fuse");
+            fuse_scan(&scan, &FrameSelection::All, FusionParams::default(), UpAlignment::NONE, &indicatif::ProgressBar::hidden())
+                .expect("fuse");
         assert_eq!(report.frames_used, frames.len());
         volumes.push((layout, volume));
     }
@@ -75,13 +76,18 @@ fn scannet_invalid_poses_are_skipped() {
     let dir = Scratch::new("scannet-inf");
     let root = dir.path("scan");
     write_fixture(&root, ScanLayout::ScanNet, &frames);
-    std::fs::write(root.join("pose/2.txt"), "-inf -inf -inf -inf\n-inf -inf -inf -inf\n-inf -inf -inf -inf\n-inf -inf -inf -inf\n").expect("write");
+    std::fs::write(
+        root.join("pose/2.txt"),
+        "-inf -inf -inf -inf\n-inf -inf -inf -inf\n-inf -inf -inf -inf\n-inf -inf -inf -inf\n",
+    )
+    .expect("write");
     std::fs::remove_file(root.join("pose/3.txt")).expect("remove");
     let scan = Scan::open(&root, &ScanOptions::default()).expect("open");
     assert_eq!(scan.frames.iter().map(|f| f.name.as_str()).collect::<Vec<_>>(), ["0", "1"]);
     assert_eq!(scan.skipped.len(), 2);
     let (_, report) =
-        fuse_scan(&scan, &FrameSelection::All, FusionParams::default(), UpAlignment::NONE, &indicatif::ProgressBar::hidden()).expect("fuse");
+        fuse_scan(&scan, &FrameSelection::All, FusionParams::default(), UpAlignment::NONE, &indicatif::ProgressBar::hidden())
+            .expect("fuse");
     assert_eq!((report.frames_used, report.frames_skipped), (2, 2));
 }
 

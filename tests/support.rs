@@ -121,7 +121,8 @@ pub fn assert_valid_gltf(path: &Path) {
 
 /// A camera looking at `target` from `eye` with world up +z.
 pub fn look(eye: [f64; 3], target: [f64; 3]) -> CameraToWorld {
-    let up = if (eye[0] - target[0]).abs() < 1e-9 && (eye[1] - target[1]).abs() < 1e-9 { Vec3::new(0.0, 1.0, 0.0) } else { Vec3::Z };
+    let up =
+        if (eye[0] - target[0]).abs() < 1e-9 && (eye[1] - target[1]).abs() < 1e-9 { Vec3::new(0.0, 1.0, 0.0) } else { Vec3::Z };
     CameraToWorld::look_at(Vec3::new(eye[0], eye[1], eye[2]), Vec3::new(target[0], target[1], target[2]), up).expect("pose")
 }
 

@@ -23,6 +23,7 @@ pub mod geometry;
 pub mod mesh;
 pub mod scan;
 pub mod scene;
+pub mod sparse;
 pub mod tsdf;
 
 mod atomic_write;

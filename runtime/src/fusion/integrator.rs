@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use super::block::{BLOCK_SIZE, BLOCK_VOXELS, Block, block_key};
+use super::block::{BLOCK_SIZE, Block, block_key};
 use super::block_traversal::traverse_cells;
 use super::{TsdfVolume, VoxelGrid};
 use crate::geometry::{CameraToWorld, PinholeIntrinsics, UpAlignment};
@@ -25,6 +25,17 @@ pub struct FusionParams {
     /// Free space is traced along every `carve_ray_stride`-th pixel row and column to find the
     /// blocks to test; each voxel of those blocks is then tested exactly. Default 4.
     pub carve_ray_stride: u32,
+    /// Distance model. `true` (default): point-to-plane — the distance along the ray times the
+    /// cosine between the ray and the surface normal estimated from the depth image, weighted by
+    /// that cosine (exact for planes at any viewing angle). `false`: the plain projective
+    /// distance (camera-z difference, unit weight), as KinectFusion, Open3D and SG-NN's data
+    /// generation use; it overestimates distances seen at oblique angles.
+    #[serde(default = "default_true")]
+    pub point_to_plane: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 impl Default for FusionParams {
@@ -36,6 +47,7 @@ impl Default for FusionParams {
             depth_max: 4.0,
             carve_free_space: true,
             carve_ray_stride: 4,
+            point_to_plane: true,
         }
     }
 }
@@ -105,6 +117,9 @@ struct PreparedFrame {
     width: usize,
     height: usize,
     depth: Vec<f32>,
+    /// Per pixel: factor from camera-z difference to point-to-plane distance, and the weight of
+    /// the pixel's observation (0 = no usable normal: the pixel only carves free space).
+    plane: Vec<(f32, f32)>,
     tile_min: Vec<f32>,
     tiles_x: usize,
     k: [f32; 4],
@@ -126,7 +141,25 @@ impl PreparedFrame {
                 *t = chunk.iter().fold(*t, |m, &d| m.min(d));
             }
         }
-        PreparedFrame { width, height, depth, tile_min, tiles_x, k: [k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32] }
+        let k = [k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32];
+        let plane = if p.point_to_plane { plane_factors(&depth, width, height, k) } else { vec![(1.0, 1.0); depth.len()] };
+        PreparedFrame { width, height, depth, plane, tile_min, tiles_x, k }
+    }
+
+    /// The pixel that camera point `p` projects to, if it has a valid depth.
+    #[inline]
+    fn pixel_at(&self, p: [f32; 3]) -> Option<usize> {
+        if p[2] <= 1e-6 {
+            return None;
+        }
+        let inv = 1.0 / p[2];
+        let u = (self.k[0] * p[0] * inv + self.k[2] + 0.5).floor();
+        let v = (self.k[1] * p[1] * inv + self.k[3] + 0.5).floor();
+        if u < 0.0 || v < 0.0 || u >= self.width as f32 || v >= self.height as f32 {
+            return None;
+        }
+        let i = v as usize * self.width + u as usize;
+        (self.depth[i] > 0.0).then_some(i)
     }
 
     /// The valid depth at the pixel that camera point `p` projects to, or `None`.
@@ -157,6 +190,53 @@ impl PreparedFrame {
         }
         m
     }
+}
+
+/// Smallest cosine used for the point-to-plane factor and weight (about 84°).
+const MIN_COS: f32 = 0.1;
+/// Neighbouring pixels belong to the same surface if their depths differ by at most this fraction.
+const CONTINUITY: f32 = 0.05;
+
+/// Per-pixel `(factor, weight)` of the point-to-plane model: the normal comes from central (or,
+/// at edges, one-sided) differences of the back-projected neighbours on the same surface;
+/// `factor = |ray| · cos θ` turns the camera-z difference into the distance to the tangent
+/// plane, `weight = cos θ`. Pixels without a usable normal get weight 0.
+fn plane_factors(depth: &[f32], width: usize, height: usize, k: [f32; 4]) -> Vec<(f32, f32)> {
+    let point = |u: usize, v: usize, d: f32| [(u as f32 - k[2]) / k[0] * d, (v as f32 - k[3]) / k[1] * d, d];
+    let mut out = vec![(0.0, 0.0); depth.len()];
+    out.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
+        for (u, slot) in row.iter_mut().enumerate() {
+            let d = depth[v * width + u];
+            if d <= 0.0 {
+                continue;
+            }
+            let same = |uu: usize, vv: usize| {
+                let e = depth[vv * width + uu];
+                (e > 0.0 && (e - d).abs() <= CONTINUITY * d).then(|| point(uu, vv, e))
+            };
+            let p = point(u, v, d);
+            let diff = |a: Option<[f32; 3]>, b: Option<[f32; 3]>| match (a, b) {
+                (Some(a), Some(b)) => Some([a[0] - b[0], a[1] - b[1], a[2] - b[2]]),
+                (Some(a), None) => Some([a[0] - p[0], a[1] - p[1], a[2] - p[2]]),
+                (None, Some(b)) => Some([p[0] - b[0], p[1] - b[1], p[2] - b[2]]),
+                (None, None) => None,
+            };
+            let right = (u + 1 < width).then(|| same(u + 1, v)).flatten();
+            let left = (u > 0).then(|| same(u - 1, v)).flatten();
+            let down = (v + 1 < height).then(|| same(u, v + 1)).flatten();
+            let up = (v > 0).then(|| same(u, v - 1)).flatten();
+            let (Some(tx), Some(ty)) = (diff(right, left), diff(down, up)) else { continue };
+            let n = [tx[1] * ty[2] - tx[2] * ty[1], tx[2] * ty[0] - tx[0] * ty[2], tx[0] * ty[1] - tx[1] * ty[0]];
+            let nn = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            let pn = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+            if !(nn > 0.0 && nn.is_finite()) {
+                continue;
+            }
+            let cos = ((n[0] * p[0] + n[1] * p[1] + n[2] * p[2]) / (nn * pn)).abs().max(MIN_COS);
+            *slot = (pn / d * cos, cos);
+        }
+    });
+    out
 }
 
 impl Integrator {
@@ -228,7 +308,8 @@ impl Integrator {
             self.volume.blocks_mut()[bi].carve_stamp = stamp;
         }
 
-        let ctx = FrameContext { frame: &frame, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
+        let ctx =
+            FrameContext { frame: &frame, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
         self.volume.blocks_mut().par_iter_mut().filter(|b| b.stamp == stamp || b.carve_stamp == stamp).for_each(|block| {
             if block.stamp == stamp {
                 ctx.integrate_band(block);
@@ -260,7 +341,12 @@ impl BlockSpace {
 
 /// The sorted, unique keys of the blocks crossed by the segments `segment(depth)` along the rays of
 /// every `stride`-th valid pixel.
-fn collect_keys(frame: &PreparedFrame, stride: usize, segment: impl Fn(f32) -> Option<(f32, f32)> + Sync, space: &BlockSpace) -> Vec<u64> {
+fn collect_keys(
+    frame: &PreparedFrame,
+    stride: usize,
+    segment: impl Fn(f32) -> Option<(f32, f32)> + Sync,
+    space: &BlockSpace,
+) -> Vec<u64> {
     let rows: Vec<usize> = (0..frame.height).step_by(stride).collect();
     let [fx, fy, cx, cy] = frame.k;
     let mut keys: Vec<u64> = rows
@@ -331,15 +417,19 @@ impl FrameContext<'_> {
     fn integrate_band(&self, block: &mut Block) {
         let mut band = block.band.take().unwrap_or_default();
         self.for_each_voxel(block, |i, p| {
-            let Some(d) = self.frame.depth_at(p) else { return };
-            let sdf = d - p[2];
-            if sdf < -self.tau_m {
+            let Some(px) = self.frame.pixel_at(p) else { return };
+            let dz = self.frame.depth[px] - p[2];
+            if dz < -self.tau_m {
                 return;
             }
-            let tsdf = (sdf * self.inv_vs).min(self.trunc);
+            let (factor, w_obs) = self.frame.plane[px];
+            if w_obs <= 0.0 {
+                return;
+            }
+            let tsdf = (dz * factor * self.inv_vs).clamp(-self.trunc, self.trunc);
             let w = band.weight[i];
-            band.sdf[i] = (band.sdf[i] * w + tsdf) / (w + 1.0);
-            band.weight[i] = w + 1.0;
+            band.sdf[i] = (band.sdf[i] * w + tsdf * w_obs) / (w + w_obs);
+            band.weight[i] = w + w_obs;
         });
         block.band = Some(band);
     }
@@ -400,6 +490,5 @@ mod tests {
         let bad = FusionParams { depth_min: 2.0, depth_max: 1.0, ..Default::default() };
         assert!(bad.validate().is_err());
         assert!(FusionParams::default().validate().is_ok());
-        let _ = BLOCK_VOXELS;
     }
 }

@@ -180,7 +180,9 @@ impl TsdfVolume {
         let mut v: Vec<[i32; 3]> = self
             .blocks
             .iter()
-            .flat_map(|b| (0..BLOCK_VOXELS).filter(move |&i| b.sample(i).is_some() || b.is_free(i)).map(move |i| voxel_of(b.coord, i)))
+            .flat_map(|b| {
+                (0..BLOCK_VOXELS).filter(move |&i| b.sample(i).is_some() || b.is_free(i)).map(move |i| voxel_of(b.coord, i))
+            })
             .collect();
         v.sort_unstable_by_key(|c| [c[2], c[1], c[0]]);
         v

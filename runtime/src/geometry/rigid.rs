@@ -48,13 +48,7 @@ impl Rigid3 {
         if last[0].abs() > 1e-6 || last[1].abs() > 1e-6 || last[2].abs() > 1e-6 || (last[3] - 1.0).abs() > 1e-6 {
             return Err(RigidError::LastRow(last));
         }
-        let rotation = Mat3 {
-            rows: [
-                [m[0][0], m[0][1], m[0][2]],
-                [m[1][0], m[1][1], m[1][2]],
-                [m[2][0], m[2][1], m[2][2]],
-            ],
-        };
+        let rotation = Mat3 { rows: [[m[0][0], m[0][1], m[0][2]], [m[1][0], m[1][1], m[1][2]], [m[2][0], m[2][1], m[2][2]]] };
         let orthonormality = rotation.orthonormality_error();
         let determinant = rotation.determinant();
         if orthonormality > Self::ORTHONORMAL_TOLERANCE || determinant < 0.0 {

@@ -44,11 +44,7 @@ impl Vec3 {
 
     /// Cross product (right-handed).
     pub fn cross(self, o: Vec3) -> Vec3 {
-        Vec3::new(
-            self.y * o.z - self.z * o.y,
-            self.z * o.x - self.x * o.z,
-            self.x * o.y - self.y * o.x,
-        )
+        Vec3::new(self.y * o.z - self.z * o.y, self.z * o.x - self.x * o.z, self.x * o.y - self.y * o.x)
     }
 
     /// Euclidean length.
@@ -105,9 +101,7 @@ pub struct Mat3 {
 
 impl Mat3 {
     /// The identity.
-    pub const IDENTITY: Mat3 = Mat3 {
-        rows: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-    };
+    pub const IDENTITY: Mat3 = Mat3 { rows: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] };
 
     /// Matrix × vector.
     pub fn apply(&self, v: Vec3) -> Vec3 {
@@ -133,13 +127,7 @@ impl Mat3 {
     /// The transpose (the inverse, for a rotation).
     pub fn transpose(&self) -> Mat3 {
         let r = &self.rows;
-        Mat3 {
-            rows: [
-                [r[0][0], r[1][0], r[2][0]],
-                [r[0][1], r[1][1], r[2][1]],
-                [r[0][2], r[1][2], r[2][2]],
-            ],
-        }
+        Mat3 { rows: [[r[0][0], r[1][0], r[2][0]], [r[0][1], r[1][1], r[2][1]], [r[0][2], r[1][2], r[2][2]]] }
     }
 
     /// The determinant.

@@ -60,8 +60,9 @@ pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
 
     let mut bin: Vec<u8> = Vec::new();
     let mut root = json::Root::default();
-    let buffer = root.push(json::Buffer { byte_length: USize64(0), name: None, uri: None, extensions: None, extras: Default::default() });
-    let mut view = |root: &mut json::Root, bin: &mut Vec<u8>, bytes: &[u8], stride: Option<usize>, target: json::buffer::Target| {
+    let buffer =
+        root.push(json::Buffer { byte_length: USize64(0), name: None, uri: None, extensions: None, extras: Default::default() });
+    let view = |root: &mut json::Root, bin: &mut Vec<u8>, bytes: &[u8], stride: Option<usize>, target: json::buffer::Target| {
         pad4(bin);
         let offset = bin.len();
         bin.extend_from_slice(bytes);
@@ -77,25 +78,34 @@ pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
         })
     };
     let f32_bytes = |v: &[[f32; 3]]| v.iter().flatten().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-    let accessor = |view, count: usize, ty, comp, normalized, min: Option<json::Value>, max: Option<json::Value>| json::Accessor {
-        buffer_view: Some(view),
-        byte_offset: None,
-        count: USize64(count as u64),
-        component_type: Checked::Valid(json::accessor::GenericComponentType(comp)),
-        extensions: None,
-        extras: Default::default(),
-        type_: Checked::Valid(ty),
-        min,
-        max,
-        name: None,
-        normalized,
-        sparse: None,
-    };
+    let accessor =
+        |view, count: usize, ty, comp, normalized, min: Option<json::Value>, max: Option<json::Value>| json::Accessor {
+            buffer_view: Some(view),
+            byte_offset: None,
+            count: USize64(count as u64),
+            component_type: Checked::Valid(json::accessor::GenericComponentType(comp)),
+            extensions: None,
+            extras: Default::default(),
+            type_: Checked::Valid(ty),
+            min,
+            max,
+            name: None,
+            normalized,
+            sparse: None,
+        };
     use json::accessor::{ComponentType, Type};
     use json::buffer::Target;
 
     let pv = view(&mut root, &mut bin, &f32_bytes(&positions), Some(12), Target::ArrayBuffer);
-    let pa = root.push(accessor(pv, positions.len(), Type::Vec3, ComponentType::F32, false, Some(json::Value::from(min.to_vec())), Some(json::Value::from(max.to_vec()))));
+    let pa = root.push(accessor(
+        pv,
+        positions.len(),
+        Type::Vec3,
+        ComponentType::F32,
+        false,
+        Some(json::Value::from(min.to_vec())),
+        Some(json::Value::from(max.to_vec())),
+    ));
     let nv = view(&mut root, &mut bin, &f32_bytes(&normals), Some(12), Target::ArrayBuffer);
     let na = root.push(accessor(nv, normals.len(), Type::Vec3, ComponentType::F32, false, None, None));
     let mut attributes = BTreeMap::new();
@@ -122,7 +132,13 @@ pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
         mode: Checked::Valid(json::mesh::Mode::Triangles),
         targets: None,
     };
-    let m = root.push(json::Mesh { extensions: None, extras: Default::default(), name: Some("scene".into()), primitives: vec![primitive], weights: None });
+    let m = root.push(json::Mesh {
+        extensions: None,
+        extras: Default::default(),
+        name: Some("scene".into()),
+        primitives: vec![primitive],
+        weights: None,
+    });
     let node = root.push(json::Node { mesh: Some(m), name: Some("scene".into()), ..Default::default() });
     let scene = root.push(json::Scene { extensions: None, extras: Default::default(), name: None, nodes: vec![node] });
     root.scene = Some(scene);

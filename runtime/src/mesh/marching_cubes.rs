@@ -57,7 +57,8 @@ struct Neighbourhood<'a> {
 
 impl<'a> Neighbourhood<'a> {
     fn new(volume: &'a TsdfVolume, b: [i32; 3]) -> Self {
-        let blocks = std::array::from_fn(|i| volume.block([b[0] + (i & 1) as i32, b[1] + (i >> 1 & 1) as i32, b[2] + (i >> 2) as i32]));
+        let blocks =
+            std::array::from_fn(|i| volume.block([b[0] + (i & 1) as i32, b[1] + (i >> 1 & 1) as i32, b[2] + (i >> 2) as i32]));
         Neighbourhood { base: b.map(|c| c * BLOCK_SIZE), blocks, limit: volume.truncation() - TRUNCATION_MARGIN }
     }
 

@@ -40,10 +40,12 @@ impl TriMesh {
 
     /// Total surface area, square metres.
     pub fn area(&self) -> f64 {
-        (0..self.triangles.len()).map(|t| {
-            let n = self.face_normal(t);
-            0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
-        }).sum()
+        (0..self.triangles.len())
+            .map(|t| {
+                let n = self.face_normal(t);
+                0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
+            })
+            .sum()
     }
 
     /// Signed enclosed volume, cubic metres (positive for a closed, outward-wound mesh).

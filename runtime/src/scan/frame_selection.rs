@@ -50,7 +50,9 @@ pub const DEFAULT_SELECTION_SEED: u64 = 0;
 
 /// Why a frame selection string is malformed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("invalid frame selection {spec:?}: {reason} (expected all, every:K[+OFFSET], random:F[@SEED], block:START..END or block:F[@SEED])")]
+#[error(
+    "invalid frame selection {spec:?}: {reason} (expected all, every:K[+OFFSET], random:F[@SEED], block:START..END or block:F[@SEED])"
+)]
 pub struct FrameSelectionError {
     spec: String,
     reason: String,

@@ -27,7 +27,9 @@ pub enum ScanError {
         what: String,
     },
     /// The folder is not a scan of any known layout.
-    #[error("{path}: not a scan folder of a known layout (sgnn: depth/ + pose/ + camera.json|intrinsics.txt; 7scenes: frame-*.depth.png; tum: depth.txt + groundtruth.txt; scannet: depth/ + pose/ + intrinsic/intrinsic_depth.txt)")]
+    #[error(
+        "{path}: not a scan folder of a known layout (sgnn: depth/ + pose/ + camera.json|intrinsics.txt; 7scenes: frame-*.depth.png; tum: depth.txt + groundtruth.txt; scannet: depth/ + pose/ + intrinsic/intrinsic_depth.txt)"
+    )]
     UnknownLayout {
         /// The folder.
         path: PathBuf,
@@ -176,7 +178,10 @@ impl Scan {
             encoding.scale = s;
         }
         if !(encoding.scale.is_finite() && encoding.scale > 0.0) {
-            return Err(ScanError::Parse { path: root.into(), message: format!("depth scale must be positive, got {}", encoding.scale) });
+            return Err(ScanError::Parse {
+                path: root.into(),
+                message: format!("depth scale must be positive, got {}", encoding.scale),
+            });
         }
         Ok(Scan { root: root.into(), layout, intrinsics, encoding, frames, skipped })
     }
@@ -309,16 +314,22 @@ fn read_camera_json(path: &Path) -> Result<([f64; 4], Option<(u32, u32)>, DepthE
 /// 7-Scenes / 3DMatch: `frame-NNNNNN.depth.png` + `.pose.txt` here or in `seq-*/`.
 fn list_seven_scenes(root: &Path) -> Result<Listing, ScanError> {
     let mut dirs = vec![root.to_path_buf()];
-    dirs.extend(read_dir_sorted(root)?.into_iter().filter(|p| {
-        p.is_dir() && p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("seq-"))
-    }));
+    dirs.extend(
+        read_dir_sorted(root)?
+            .into_iter()
+            .filter(|p| p.is_dir() && p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("seq-"))),
+    );
     let mut frames = (Vec::new(), Vec::new());
     for dir in &dirs {
         for p in read_dir_sorted(dir)? {
             let Some(name) = p.file_name().map(|n| n.to_string_lossy().into_owned()) else { continue };
             let Some(stem) = name.strip_suffix(".depth.png") else { continue };
             let pose = dir.join(format!("{stem}.pose.txt"));
-            let label = if dir == root { stem.to_string() } else { format!("{}/{stem}", dir.file_name().unwrap_or_default().to_string_lossy()) };
+            let label = if dir == root {
+                stem.to_string()
+            } else {
+                format!("{}/{stem}", dir.file_name().unwrap_or_default().to_string_lossy())
+            };
             push(&mut frames, pose_frame(label, p.clone(), &pose)?);
         }
     }

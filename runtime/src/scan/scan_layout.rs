@@ -49,7 +49,11 @@ impl ScanLayout {
                 let name = e.file_name().to_string_lossy().into_owned();
                 name.strip_suffix(".png").is_some_and(|s| s.len() < 6 && s.bytes().all(|b| b.is_ascii_digit()))
             });
-            return Some(if unpadded && !has("camera.json") && !has("intrinsics.txt") { ScanLayout::ScanNet } else { ScanLayout::Sgnn });
+            return Some(if unpadded && !has("camera.json") && !has("intrinsics.txt") {
+                ScanLayout::ScanNet
+            } else {
+                ScanLayout::Sgnn
+            });
         }
         let frames_in = |d: &Path| {
             std::fs::read_dir(d)
@@ -59,9 +63,10 @@ impl ScanLayout {
         if frames_in(dir) {
             return Some(ScanLayout::SevenScenes);
         }
-        let seq = std::fs::read_dir(dir).ok()?.flatten().any(|e| {
-            e.file_name().to_string_lossy().starts_with("seq-") && frames_in(&e.path())
-        });
+        let seq = std::fs::read_dir(dir)
+            .ok()?
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().starts_with("seq-") && frames_in(&e.path()));
         seq.then_some(ScanLayout::SevenScenes)
     }
 }

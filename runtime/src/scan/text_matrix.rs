@@ -11,10 +11,8 @@ pub fn read_numbers(path: &Path) -> Result<Vec<f64>, ScanError> {
     text.split_whitespace()
         .enumerate()
         .map(|(i, tok)| {
-            tok.parse::<f64>().map_err(|_| ScanError::Parse {
-                path: path.into(),
-                message: format!("value {} is {tok:?}, not a number", i + 1),
-            })
+            tok.parse::<f64>()
+                .map_err(|_| ScanError::Parse { path: path.into(), message: format!("value {} is {tok:?}, not a number", i + 1) })
         })
         .collect()
 }
@@ -23,7 +21,10 @@ pub fn read_numbers(path: &Path) -> Result<Vec<f64>, ScanError> {
 pub(crate) fn read_matrix4(path: &Path) -> Result<[[f64; 4]; 4], ScanError> {
     let v = read_numbers(path)?;
     if v.len() != 16 {
-        return Err(ScanError::Parse { path: path.into(), message: format!("expected 16 numbers (4×4 matrix), found {}", v.len()) });
+        return Err(ScanError::Parse {
+            path: path.into(),
+            message: format!("expected 16 numbers (4×4 matrix), found {}", v.len()),
+        });
     }
     let mut m = [[0.0; 4]; 4];
     for (i, x) in v.into_iter().enumerate() {
@@ -46,7 +47,10 @@ pub fn read_camera_matrix(path: &Path) -> Result<[f64; 4], ScanError> {
         }
     };
     if skew != 0.0 {
-        return Err(ScanError::Parse { path: path.into(), message: format!("camera matrix has skew {skew}; only pinhole without skew is supported") });
+        return Err(ScanError::Parse {
+            path: path.into(),
+            message: format!("camera matrix has skew {skew}; only pinhole without skew is supported"),
+        });
     }
     Ok([fx, fy, cx, cy])
 }

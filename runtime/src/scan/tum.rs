@@ -14,11 +14,8 @@ pub const TUM_MAX_TIME_DIFFERENCE: f64 = 0.02;
 
 /// The calibrated intrinsics of the three Freiburg Kinects (TUM's "camera calibration" page),
 /// `(name, fx, fy, cx, cy)`. Depth is registered to colour, so these are the colour intrinsics.
-pub const FREIBURG_INTRINSICS: [(&str, f64, f64, f64, f64); 3] = [
-    ("fr1", 517.3, 516.5, 318.6, 255.3),
-    ("fr2", 520.9, 521.0, 325.1, 249.7),
-    ("fr3", 535.4, 539.2, 320.1, 247.6),
-];
+pub const FREIBURG_INTRINSICS: [(&str, f64, f64, f64, f64); 3] =
+    [("fr1", 517.3, 516.5, 318.6, 255.3), ("fr2", 520.9, 521.0, 325.1, 249.7), ("fr3", 535.4, 539.2, 320.1, 247.6)];
 
 /// The Freiburg camera named `fr1`/`freiburg1` etc. in `s`, if any.
 pub fn freiburg_camera(s: &str) -> Option<[f64; 4]> {
@@ -43,7 +40,11 @@ fn read_list(path: &Path, fields: usize) -> Result<Vec<(f64, Vec<String>)>, Scan
         if toks.len() != fields + 1 {
             return Err(bad(format!("expected {} fields, found {}", fields + 1, toks.len())));
         }
-        let t = toks[0].parse::<f64>().ok().filter(|t| t.is_finite()).ok_or_else(|| bad(format!("timestamp {:?} is not a number", toks[0])))?;
+        let t = toks[0]
+            .parse::<f64>()
+            .ok()
+            .filter(|t| t.is_finite())
+            .ok_or_else(|| bad(format!("timestamp {:?} is not a number", toks[0])))?;
         rows.push((t, toks[1..].iter().map(|s| s.to_string()).collect()));
     }
     Ok(rows)

@@ -153,7 +153,9 @@ pub fn encode_tsdf(volume: &TsdfVolume, source: serde_json::Value) -> Vec<u8> {
 pub fn write_tsdf(path: &Path, volume: &TsdfVolume, source: serde_json::Value) -> Result<(), TsdfFileError> {
     let bytes = encode_tsdf(volume, source);
     crate::atomic_write(path, |f| f.write_all(&bytes)).map_err(|e| match e {
-        crate::AtomicWriteError::Io(source) | crate::AtomicWriteError::Inner(source) => TsdfFileError::Io { path: path.into(), source },
+        crate::AtomicWriteError::Io(source) | crate::AtomicWriteError::Inner(source) => {
+            TsdfFileError::Io { path: path.into(), source }
+        }
     })
 }
 
@@ -178,7 +180,8 @@ struct Cursor<'a> {
 impl<'a> Cursor<'a> {
     fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], String> {
         let end = self.at.checked_add(n).filter(|&e| e <= self.bytes.len());
-        let end = end.ok_or_else(|| format!("file is truncated in the {what} section (needs {n} bytes at offset {})", self.at))?;
+        let end =
+            end.ok_or_else(|| format!("file is truncated in the {what} section (needs {n} bytes at offset {})", self.at))?;
         let s = &self.bytes[self.at..end];
         self.at = end;
         Ok(s)
@@ -212,10 +215,13 @@ pub fn decode_tsdf(bytes: &[u8]) -> Result<TsdfFile, String> {
     let (header, start) = parse_header(bytes)?;
     let n = usize::try_from(header.voxels).map_err(|_| "voxel count too large")?;
     let m = usize::try_from(header.free_blocks).map_err(|_| "free block count too large")?;
-    let expected = n.checked_mul(21).and_then(|a| m.checked_mul(76).and_then(|b| a.checked_add(b))).and_then(|p| p.checked_add(start + 8));
+    let expected =
+        n.checked_mul(21).and_then(|a| m.checked_mul(76).and_then(|b| a.checked_add(b))).and_then(|p| p.checked_add(start + 8));
     match expected {
         Some(e) if e == bytes.len() => {}
-        Some(e) => return Err(format!("file is {} bytes, but its header ({n} voxels, {m} free blocks) implies {e}", bytes.len())),
+        Some(e) => {
+            return Err(format!("file is {} bytes, but its header ({n} voxels, {m} free blocks) implies {e}", bytes.len()));
+        }
         None => return Err("voxel or block counts overflow".into()),
     }
     let body_end = bytes.len() - 8;

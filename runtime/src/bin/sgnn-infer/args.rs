@@ -48,6 +48,10 @@ pub struct FusionArgs {
     /// Do not carve free space (faster; every voxel outside the truncation band stays unobserved).
     #[arg(long)]
     pub no_carve: bool,
+    /// Plain projective distances (camera-z difference, unit weights, as Open3D and SG-NN's
+    /// data generation) instead of the default point-to-plane distances.
+    #[arg(long)]
+    pub projective: bool,
 }
 
 #[derive(Debug, Args)]

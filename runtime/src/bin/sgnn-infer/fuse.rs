@@ -21,6 +21,7 @@ pub fn fusion_params(a: &FusionArgs) -> anyhow::Result<FusionParams> {
         depth_min: a.depth_min,
         depth_max: a.depth_max,
         carve_free_space: !a.no_carve,
+        point_to_plane: !a.projective,
         ..FusionParams::default()
     };
     params.validate()?;
@@ -130,11 +131,26 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
     let fps = report.frames_used as f64 / report.seconds_integrate.max(1e-9);
     let mut head = vec![
         ("scan", format!("{} ({} layout, {}×{})", scan.root.display(), scan.layout.name(), k.width, k.height)),
-        ("frames", format!("{} used, {} skipped (invalid pose), {} not selected ({selection})", report.frames_used, report.frames_skipped, report.frames_unselected)),
-        ("grid", format!("{} m voxels, truncation {} voxels, {}", params.voxel_size, params.truncation_voxels, up_text(&alignment))),
+        (
+            "frames",
+            format!(
+                "{} used, {} skipped (invalid pose), {} not selected ({selection})",
+                report.frames_used, report.frames_skipped, report.frames_unselected
+            ),
+        ),
+        (
+            "grid",
+            format!("{} m voxels, truncation {} voxels, {}", params.voxel_size, params.truncation_voxels, up_text(&alignment)),
+        ),
     ];
     head.append(&mut rows);
-    head.push(("time", format!("{seconds:.2} s total: load {:.2} s, integrate {:.2} s ({fps:.1} frames/s), write {seconds_write:.2} s", report.seconds_load, report.seconds_integrate)));
+    head.push((
+        "time",
+        format!(
+            "{seconds:.2} s total: load {:.2} s, integrate {:.2} s ({fps:.1} frames/s), write {seconds_write:.2} s",
+            report.seconds_load, report.seconds_integrate
+        ),
+    ));
     head.push(("peak memory", mib(peak)));
     head.push(("output", a.output.display().to_string()));
     print_rows(quiet, "fused", &head);

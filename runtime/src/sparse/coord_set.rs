@@ -1,0 +1,114 @@
+//! A set of sparse sites with a hash index (coordinate → row).
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use rustc_hash::FxHashMap;
+
+use super::{Coord, CoordError};
+
+static NEXT_ID: AtomicU64 = AtomicU64::new(1);
+
+/// The active sites of a sparse tensor at one level, in row order, with an index from packed
+/// coordinate key to row.
+///
+/// Every set gets a process-unique [`CoordSet::id`], so kernel maps between sets can be cached.
+#[derive(Debug)]
+pub struct CoordSet {
+    coords: Vec<Coord>,
+    index: FxHashMap<u64, u32>,
+    stride: u32,
+    id: u64,
+}
+
+impl CoordSet {
+    /// A set of `coords` in this row order, at tensor stride `stride` (1 = full resolution).
+    /// Duplicates and coordinates outside the packable range are errors.
+    pub fn new(coords: Vec<Coord>, stride: u32) -> Result<CoordSet, CoordError> {
+        if coords.len() > u32::MAX as usize - 1 {
+            return Err(CoordError::TooMany(coords.len()));
+        }
+        let mut index = FxHashMap::with_capacity_and_hasher(coords.len(), Default::default());
+        for (row, &c) in coords.iter().enumerate() {
+            if let Some(first) = index.insert(c.key()?, row as u32) {
+                return Err(CoordError::Duplicate { coord: c, first: first as usize, second: row });
+            }
+        }
+        Ok(CoordSet { coords, index, stride, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) })
+    }
+
+    /// Number of sites.
+    pub fn len(&self) -> usize {
+        self.coords.len()
+    }
+
+    /// True if there are no sites.
+    pub fn is_empty(&self) -> bool {
+        self.coords.is_empty()
+    }
+
+    /// The sites in row order.
+    pub fn coords(&self) -> &[Coord] {
+        &self.coords
+    }
+
+    /// Tensor stride relative to full resolution.
+    pub fn stride(&self) -> u32 {
+        self.stride
+    }
+
+    /// The process-unique identity of this set (for map caching).
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// The row of `c`, if present.
+    pub fn find(&self, c: Coord) -> Option<u32> {
+        self.index.get(&c.key().ok()?).copied()
+    }
+
+    #[inline]
+    pub(crate) fn find_key(&self, key: u64) -> Option<u32> {
+        self.index.get(&key).copied()
+    }
+
+    /// One plus the largest batch index (0 for an empty set).
+    pub fn batch_size(&self) -> usize {
+        self.coords.iter().map(|c| c.batch as usize + 1).max().unwrap_or(0)
+    }
+
+    /// The coarser set of a strided (kernel 2, stride 2) convolution: every `floor(c / 2)` of
+    /// an active site, once, in order of first appearance.
+    pub fn downsample(&self) -> CoordSet {
+        let mut seen = FxHashMap::with_capacity_and_hasher(self.len() / 4 + 1, Default::default());
+        let mut coords = Vec::with_capacity(self.len() / 4 + 1);
+        for &c in &self.coords {
+            let p = c.parent();
+            seen.entry(p.key_unchecked()).or_insert_with(|| {
+                coords.push(p);
+                (coords.len() - 1) as u32
+            });
+        }
+        CoordSet { coords, index: seen, stride: self.stride * 2, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) }
+    }
+
+    /// The finer set of SG-NN's generative upsampling: the 8 children of every site, child `o`
+    /// of row `r` at row `8r + o` (see [`Coord::child`]). Fails if a child leaves the range.
+    pub fn children(&self) -> Result<CoordSet, CoordError> {
+        let coords: Vec<Coord> = self.coords.iter().flat_map(|&c| (0..8).map(move |o| c.child(o))).collect();
+        let mut set = CoordSet::new(coords, (self.stride / 2).max(1))?;
+        set.stride = (self.stride / 2).max(1);
+        Ok(set)
+    }
+
+    /// The subset at `rows` (in that order), e.g. the sites kept by pruning.
+    pub fn select(&self, rows: &[u32]) -> CoordSet {
+        let coords: Vec<Coord> = rows.iter().map(|&r| self.coords[r as usize]).collect();
+        let index = coords.iter().enumerate().map(|(i, c)| (c.key_unchecked(), i as u32)).collect();
+        CoordSet { coords, index, stride: self.stride, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) }
+    }
+
+    /// The rows whose `mask` entry is true, for [`CoordSet::select`].
+    pub fn rows_where(mask: impl IntoIterator<Item = bool>) -> Vec<u32> {
+        mask.into_iter().enumerate().filter(|(_, m)| *m).map(|(i, _)| i as u32).collect()
+    }
+}
