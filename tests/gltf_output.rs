@@ -19,7 +19,10 @@ pub fn demo_mesh() -> TriMesh {
     marching_cubes(fusion.volume()).expect("mesh")
 }
 
-fn read_back(bytes: &[u8]) -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<u32>, Option<Vec<[u8; 4]>>, ([f32; 3], [f32; 3])) {
+/// Positions, normals, indices, colours and the POSITION accessor's min/max of a GLB.
+type GlbContent = (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<u32>, Option<Vec<[u8; 4]>>, ([f32; 3], [f32; 3]));
+
+fn read_back(bytes: &[u8]) -> GlbContent {
     let glb = gltf::Gltf::from_slice(bytes).expect("gltf parses");
     let blob = glb.blob.clone().expect("binary chunk");
     let doc = &glb.document;

@@ -68,7 +68,7 @@ fn damaged_files_are_rejected() {
     let dir = Scratch::new("tsdf-damaged");
     let path = dir.path("broken.tsdf");
     std::fs::write(&path, &bytes[..bytes.len() / 3]).expect("write");
-    let msg = read_tsdf(&path).err().expect("rejected").to_string();
+    let msg = read_tsdf(&path).expect_err("rejected").to_string();
     assert!(msg.contains("broken.tsdf"), "{msg}");
 }
 
@@ -78,7 +78,8 @@ fn inconsistent_headers_are_rejected() {
     let bytes = encode_tsdf(&small_volume(), serde_json::Value::Null);
     let header_len = u32::from_le_bytes(bytes[12..16].try_into().expect("4 bytes")) as usize;
     let header: serde_json::Value = serde_json::from_slice(&bytes[16..16 + header_len]).expect("json header");
-    let edits: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let edits: Vec<(&str, Edit)> = vec![
         ("voxel size 0", Box::new(|h| h["voxel_size_m"] = 0.0.into())),
         ("negative truncation", Box::new(|h| h["truncation_voxels"] = (-3.0).into())),
         ("wrong voxel count", Box::new(|h| h["voxels"] = (h["voxels"].as_u64().unwrap_or(0) + 1).into())),

@@ -38,7 +38,7 @@ pub fn z_up_to_gltf(p: [f32; 3]) -> [f32; 3] {
 }
 
 fn pad4(buf: &mut Vec<u8>) {
-    while buf.len() % 4 != 0 {
+    while !buf.len().is_multiple_of(4) {
         buf.push(0);
     }
 }

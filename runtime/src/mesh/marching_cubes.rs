@@ -104,11 +104,14 @@ fn block_cubes(volume: &TsdfVolume, block: &Block) -> (Vec<([i32; 3], u8)>, Vec<
     (cubes, edges)
 }
 
+/// The cubes of one block that produce triangles (corner voxel, case index) and their edge keys.
+type BlockCubes = (Vec<([i32; 3], u8)>, Vec<u64>);
+
 /// Extracts the zero level set of `volume` as a triangle mesh, in aligned-frame metres.
 /// The output is identical for any thread count.
 pub fn marching_cubes(volume: &TsdfVolume) -> Result<TriMesh, MeshRangeError> {
     let order = volume.sorted_block_indices();
-    let per_block: Vec<(Vec<([i32; 3], u8)>, Vec<u64>)> =
+    let per_block: Vec<BlockCubes> =
         order.par_iter().map(|&bi| block_cubes(volume, &volume.blocks()[bi])).collect();
     for (cubes, _) in &per_block {
         if let Some(&(v, _)) = cubes.iter().find(|(v, _)| edge_key([v[0] + 1, v[1] + 1, v[2] + 1], 0).is_none()) {

@@ -128,7 +128,7 @@ impl DepthImage {
         let mut data = Vec::with_capacity(self.depth.len() * 2);
         for &d in &self.depth {
             let raw = (d as f64 * scale).round();
-            let raw = if d > 0.0 && raw >= 1.0 && raw < 65535.0 { raw as u16 } else { 0 };
+            let raw = if d > 0.0 && (1.0..65535.0).contains(&raw) { raw as u16 } else { 0 };
             data.extend_from_slice(&raw.to_be_bytes());
         }
         crate::atomic_write(path, |file| {

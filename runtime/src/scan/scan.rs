@@ -289,8 +289,11 @@ fn list_folders(root: &Path, scannet: bool) -> Result<Listing, ScanError> {
     Ok(Listing { frames, intrinsics, intrinsics_hint: hint, encoding })
 }
 
+/// Intrinsics `(fx, fy, cx, cy)`, the image size if stated, and the depth encoding.
+type CameraJson = ([f64; 4], Option<(u32, u32)>, DepthEncoding);
+
 /// `camera.json`: `fx fy cx cy` (required), `width height` and `depth_scale`, `depth_invalid` (optional).
-fn read_camera_json(path: &Path) -> Result<([f64; 4], Option<(u32, u32)>, DepthEncoding), ScanError> {
+fn read_camera_json(path: &Path) -> Result<CameraJson, ScanError> {
     let bad = |message: String| ScanError::Parse { path: path.into(), message };
     let text = std::fs::read_to_string(path).map_err(|source| ScanError::Io { path: path.into(), source })?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(format!("not valid JSON: {e}")))?;

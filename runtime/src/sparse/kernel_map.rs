@@ -56,14 +56,14 @@ fn cube_offsets(k: u32) -> Vec<[i32; 3]> {
 
 /// The 8 child offsets of a 2×2×2 kernel, in [`Coord::child`] order (bit 0 = x).
 fn child_offsets() -> Vec<[i32; 3]> {
-    (0..8).map(|o| [(o & 1) as i32, ((o >> 1) & 1) as i32, ((o >> 2) & 1) as i32]).collect()
+    (0..8).map(|o: i32| [o & 1, (o >> 1) & 1, (o >> 2) & 1]).collect()
 }
 
 impl KernelMap {
     /// The submanifold map of `set` with an odd `kernel` edge (3 for SG-NN). `None` for an even
     /// or zero kernel.
     pub fn submanifold(set: &CoordSet, kernel: u32) -> Option<KernelMap> {
-        if kernel % 2 == 0 {
+        if kernel.is_multiple_of(2) {
             return None;
         }
         let t = Instant::now();

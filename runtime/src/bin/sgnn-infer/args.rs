@@ -63,7 +63,7 @@ pub struct FuseArgs {
     pub output: PathBuf,
     #[command(flatten)]
     pub fusion: FusionArgs,
-    /// Frames to fuse: all, every:K[+OFFSET], random:FRACTION[@SEED], block:START..END or block:FRACTION[@SEED].
+    /// Frames to fuse: all, every:K (or every:K+OFFSET), random:FRACTION (or random:FRACTION@SEED), block:START..END, block:FRACTION (or block:FRACTION@SEED).
     #[arg(long, default_value = "all")]
     pub frames: String,
     /// Up direction: a file holding the gravity vector (pointing down, like 7-Scenes'
