@@ -11,4 +11,5 @@ mod gltf_output;
 mod kitchen;
 mod mesh_sphere;
 mod readers;
+mod sparse_conv;
 mod tsdf_file;

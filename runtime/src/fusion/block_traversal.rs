@@ -1,10 +1,17 @@
 //! Walking a segment through the block grid (Amanatides & Woo, 1987).
 
+/// `floor(x)` as an integer without a libm call (`|x| < 2³¹`; NaN gives 0).
+#[inline]
+pub(crate) fn fast_floor(x: f32) -> i32 {
+    let t = x as i32;
+    t - i32::from(x < t as f32)
+}
+
 /// Calls `visit` with every integer cell `floor(p)` that the segment `a → b` passes through,
 /// in order from `a`. Coordinates are in cell units. At most `max_cells` cells are visited.
 pub(crate) fn traverse_cells(a: [f32; 3], b: [f32; 3], max_cells: usize, mut visit: impl FnMut([i32; 3])) {
-    let mut cell = a.map(|c| c.floor() as i32);
-    let end = b.map(|c| c.floor() as i32);
+    let mut cell = a.map(fast_floor);
+    let end = b.map(fast_floor);
     let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
     let mut step = [0i32; 3];
     let mut t_max = [f32::INFINITY; 3];

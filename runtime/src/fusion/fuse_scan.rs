@@ -41,6 +41,8 @@ pub struct FusionReport {
     pub seconds_load: f64,
     /// Seconds spent integrating.
     pub seconds_integrate: f64,
+    /// Integration seconds by phase.
+    pub phases: super::IntegrationTimings,
 }
 
 /// Frames decoded ahead of integration at a time.
@@ -79,6 +81,7 @@ pub fn fuse_scan(
         frames_skipped: scan.skipped.len(),
         seconds_load,
         seconds_integrate,
+        phases: integrator.timings(),
     };
     Ok((integrator.into_volume(), report))
 }

@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use super::block::{BLOCK_SIZE, Block, block_key};
-use super::block_traversal::traverse_cells;
+use super::block_traversal::{fast_floor, traverse_cells};
 use super::{TsdfVolume, VoxelGrid};
 use crate::geometry::{CameraToWorld, PinholeIntrinsics, UpAlignment};
 use crate::scan::DepthImage;
@@ -94,6 +94,20 @@ pub struct Integrator {
     params: FusionParams,
     volume: TsdfVolume,
     frames: u32,
+    timings: IntegrationTimings,
+}
+
+/// Seconds spent in each phase of [`Integrator::integrate`], summed over frames.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct IntegrationTimings {
+    /// Depth filtering, tile minima and point-to-plane factors.
+    pub prepare: f64,
+    /// Finding the blocks of the truncation band (ray traversal) and allocating them.
+    pub allocate_band: f64,
+    /// Finding the blocks seen as free space (strided ray traversal).
+    pub allocate_free: f64,
+    /// Updating distances and free-space bits voxel by voxel.
+    pub update: f64,
 }
 
 /// Camera-from-aligned transform in voxel units: `p_cam = A·v + t` for voxel index `v`.
@@ -130,17 +144,19 @@ const TILE: usize = 8;
 impl PreparedFrame {
     fn new(image: &DepthImage, k: &PinholeIntrinsics, p: &FusionParams) -> PreparedFrame {
         let (width, height) = (image.width as usize, image.height as usize);
+        let (lo, hi) = (p.depth_min, p.depth_max);
         let depth: Vec<f32> =
-            image.depth.iter().map(|&d| if d >= p.depth_min && d <= p.depth_max && d.is_finite() { d } else { 0.0 }).collect();
+            image.depth.par_iter().map(|&d| if d >= lo && d <= hi && d.is_finite() { d } else { 0.0 }).collect();
         let tiles_x = width.div_ceil(TILE);
         let tiles_y = height.div_ceil(TILE);
         let mut tile_min = vec![f32::INFINITY; tiles_x * tiles_y];
-        for (v, row) in depth.chunks_exact(width).enumerate() {
-            let trow = &mut tile_min[(v / TILE) * tiles_x..][..tiles_x];
-            for (t, chunk) in trow.iter_mut().zip(row.chunks(TILE)) {
-                *t = chunk.iter().fold(*t, |m, &d| m.min(d));
+        tile_min.par_chunks_mut(tiles_x).enumerate().for_each(|(ty, trow)| {
+            for row in depth.chunks_exact(width).skip(ty * TILE).take(TILE) {
+                for (t, chunk) in trow.iter_mut().zip(row.chunks(TILE)) {
+                    *t = chunk.iter().fold(*t, |m, &d| m.min(d));
+                }
             }
-        }
+        });
         let k = [k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32];
         let plane = if p.point_to_plane { plane_factors(&depth, width, height, k) } else { vec![(1.0, 1.0); depth.len()] };
         PreparedFrame { width, height, depth, plane, tile_min, tiles_x, k }
@@ -153,9 +169,10 @@ impl PreparedFrame {
             return None;
         }
         let inv = 1.0 / p[2];
-        let u = (self.k[0] * p[0] * inv + self.k[2] + 0.5).floor();
-        let v = (self.k[1] * p[1] * inv + self.k[3] + 0.5).floor();
-        if u < 0.0 || v < 0.0 || u >= self.width as f32 || v >= self.height as f32 {
+        // Nearest pixel: truncation is floor for the non-negative values that pass the test.
+        let u = self.k[0] * p[0] * inv + self.k[2] + 0.5;
+        let v = self.k[1] * p[1] * inv + self.k[3] + 0.5;
+        if !(u >= 0.0 && v >= 0.0 && u < self.width as f32 && v < self.height as f32) {
             return None;
         }
         let i = v as usize * self.width + u as usize;
@@ -165,17 +182,7 @@ impl PreparedFrame {
     /// The valid depth at the pixel that camera point `p` projects to, or `None`.
     #[inline]
     fn depth_at(&self, p: [f32; 3]) -> Option<f32> {
-        if p[2] <= 1e-6 {
-            return None;
-        }
-        let inv = 1.0 / p[2];
-        let u = (self.k[0] * p[0] * inv + self.k[2] + 0.5).floor();
-        let v = (self.k[1] * p[1] * inv + self.k[3] + 0.5).floor();
-        if u < 0.0 || v < 0.0 || u >= self.width as f32 || v >= self.height as f32 {
-            return None;
-        }
-        let d = self.depth[v as usize * self.width + u as usize];
-        (d > 0.0).then_some(d)
+        self.pixel_at(p).map(|i| self.depth[i])
     }
 
     /// Minimum depth (0 if any pixel is invalid) over the pixel rectangle, by tiles (conservative).
@@ -202,38 +209,51 @@ const CONTINUITY: f32 = 0.05;
 /// `factor = |ray| · cos θ` turns the camera-z difference into the distance to the tangent
 /// plane, `weight = cos θ`. Pixels without a usable normal get weight 0.
 fn plane_factors(depth: &[f32], width: usize, height: usize, k: [f32; 4]) -> Vec<(f32, f32)> {
-    let point = |u: usize, v: usize, d: f32| [(u as f32 - k[2]) / k[0] * d, (v as f32 - k[3]) / k[1] * d, d];
+    // Back-projection tables: x = xs[u]·d, y = ys[v]·d.
+    let xs: Vec<f32> = (0..width).map(|u| (u as f32 - k[2]) / k[0]).collect();
+    let ys: Vec<f32> = (0..height).map(|v| (v as f32 - k[3]) / k[1]).collect();
     let mut out = vec![(0.0, 0.0); depth.len()];
     out.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
+        let at = |vv: usize| &depth[vv * width..(vv + 1) * width];
+        let (cur, above, below) = (at(v), (v > 0).then(|| at(v - 1)), (v + 1 < height).then(|| at(v + 1)));
+        let y = ys[v];
         for (u, slot) in row.iter_mut().enumerate() {
-            let d = depth[v * width + u];
+            let d = cur[u];
             if d <= 0.0 {
                 continue;
             }
-            let same = |uu: usize, vv: usize| {
-                let e = depth[vv * width + uu];
-                (e > 0.0 && (e - d).abs() <= CONTINUITY * d).then(|| point(uu, vv, e))
+            let tol = CONTINUITY * d;
+            let ok = |e: f32| e > 0.0 && (e - d).abs() <= tol;
+            // Horizontal tangent from the continuous neighbours (central, else one-sided).
+            let l = if u > 0 && ok(cur[u - 1]) { Some((xs[u - 1], cur[u - 1])) } else { None };
+            let r = if u + 1 < width && ok(cur[u + 1]) { Some((xs[u + 1], cur[u + 1])) } else { None };
+            let (a, b) = match (r, l) {
+                (Some(r), Some(l)) => (r, l),
+                (Some(r), None) => (r, (xs[u], d)),
+                (None, Some(l)) => ((xs[u], d), l),
+                (None, None) => continue,
             };
-            let p = point(u, v, d);
-            let diff = |a: Option<[f32; 3]>, b: Option<[f32; 3]>| match (a, b) {
-                (Some(a), Some(b)) => Some([a[0] - b[0], a[1] - b[1], a[2] - b[2]]),
-                (Some(a), None) => Some([a[0] - p[0], a[1] - p[1], a[2] - p[2]]),
-                (None, Some(b)) => Some([p[0] - b[0], p[1] - b[1], p[2] - b[2]]),
-                (None, None) => None,
+            let tx = [a.0 * a.1 - b.0 * b.1, y * (a.1 - b.1), a.1 - b.1];
+            let up = above.map(|row| row[u]).filter(|&e| ok(e)).map(|e| (ys[v - 1], e));
+            let dn = below.map(|row| row[u]).filter(|&e| ok(e)).map(|e| (ys[v + 1], e));
+            let (a, b) = match (dn, up) {
+                (Some(a), Some(b)) => (a, b),
+                (Some(a), None) => (a, (y, d)),
+                (None, Some(b)) => ((y, d), b),
+                (None, None) => continue,
             };
-            let right = (u + 1 < width).then(|| same(u + 1, v)).flatten();
-            let left = (u > 0).then(|| same(u - 1, v)).flatten();
-            let down = (v + 1 < height).then(|| same(u, v + 1)).flatten();
-            let up = (v > 0).then(|| same(u, v - 1)).flatten();
-            let (Some(tx), Some(ty)) = (diff(right, left), diff(down, up)) else { continue };
+            let x = xs[u];
+            let ty = [x * (a.1 - b.1), a.0 * a.1 - b.0 * b.1, a.1 - b.1];
             let n = [tx[1] * ty[2] - tx[2] * ty[1], tx[2] * ty[0] - tx[0] * ty[2], tx[0] * ty[1] - tx[1] * ty[0]];
             let nn = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            let pn = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
             if !(nn > 0.0 && nn.is_finite()) {
                 continue;
             }
-            let cos = ((n[0] * p[0] + n[1] * p[1] + n[2] * p[2]) / (nn * pn)).abs().max(MIN_COS);
-            *slot = (pn / d * cos, cos);
+            // With p = d·(x, y, 1): cos θ = |n·p| / (|n| |p|), factor = |p|/d · cos θ = |n·r| / |n|.
+            let dot = (n[0] * x + n[1] * y + n[2]).abs() / nn;
+            let rn = (x * x + y * y + 1.0).sqrt();
+            let cos = (dot / rn).max(MIN_COS);
+            *slot = (rn * cos, cos);
         }
     });
     out
@@ -244,7 +264,12 @@ impl Integrator {
     pub fn new(params: FusionParams, alignment: UpAlignment) -> Result<Integrator, FusionError> {
         params.validate()?;
         let grid = VoxelGrid { voxel_size: params.voxel_size, alignment };
-        Ok(Integrator { params, volume: TsdfVolume::new(grid, params.truncation_voxels), frames: 0 })
+        Ok(Integrator {
+            params,
+            volume: TsdfVolume::new(grid, params.truncation_voxels),
+            frames: 0,
+            timings: IntegrationTimings::default(),
+        })
     }
 
     /// The parameters.
@@ -262,6 +287,11 @@ impl Integrator {
         self.frames
     }
 
+    /// Seconds per phase so far.
+    pub fn timings(&self) -> IntegrationTimings {
+        self.timings
+    }
+
     /// Finishes and returns the volume.
     pub fn into_volume(self) -> TsdfVolume {
         self.volume
@@ -271,7 +301,9 @@ impl Integrator {
     /// The image size must match `k` (the scan readers check it).
     pub fn integrate(&mut self, image: &DepthImage, k: &PinholeIntrinsics, pose: &CameraToWorld) {
         let p = self.params;
+        let t0 = std::time::Instant::now();
         let frame = PreparedFrame::new(image, k, &p);
+        let t1 = std::time::Instant::now();
         let vs = p.voxel_size;
         let tau_m = p.truncation_voxels * vs;
         // aligned-from-camera, then voxel units.
@@ -288,7 +320,8 @@ impl Integrator {
             t: aligned_from_cam.translation.to_f32().map(|c| c / vs),
         };
 
-        let band_keys = collect_keys(&frame, 1, |d| Some((d - tau_m, d + tau_m)), &to_block);
+        let band_keys = collect_band_keys(&frame, tau_m, BLOCK_SIZE as f32 * vs, &to_block);
+        let t2 = std::time::Instant::now();
         let carve_keys = if p.carve_free_space {
             let near = p.depth_min;
             collect_keys(&frame, p.carve_ray_stride as usize, |d| (d - tau_m > near).then_some((near, d - tau_m)), &to_block)
@@ -296,6 +329,7 @@ impl Integrator {
             Vec::new()
         };
 
+        let t3 = std::time::Instant::now();
         let stamp = self.frames;
         for &key in &band_keys {
             let bi = self.volume.block_index_or_insert(key);
@@ -319,6 +353,12 @@ impl Integrator {
             }
         });
         self.frames += 1;
+        let t4 = std::time::Instant::now();
+        let tm = &mut self.timings;
+        tm.prepare += (t1 - t0).as_secs_f64();
+        tm.allocate_band += (t2 - t1).as_secs_f64();
+        tm.allocate_free += (t3 - t2).as_secs_f64();
+        tm.update += (t4 - t3).as_secs_f64();
     }
 }
 
@@ -339,6 +379,86 @@ impl BlockSpace {
     }
 }
 
+/// The sorted, unique keys of the blocks that the truncation band `[d − τ, d + τ]` of every valid
+/// pixel passes through.
+///
+/// Per 8×8 pixel tile whose depths span at most `flat` metres, the blocks overlapping the
+/// bounding box of the tile's frustum piece `[d_min − τ, d_max + τ]` are taken (a superset of the
+/// per-ray traversal, 64 times cheaper); tiles with depth discontinuities are traversed ray by ray.
+fn collect_band_keys(frame: &PreparedFrame, tau_m: f32, flat: f32, space: &BlockSpace) -> Vec<u64> {
+    let [fx, fy, cx, cy] = frame.k;
+    let tiles_y = frame.height.div_ceil(TILE);
+    let tiles_x = frame.width.div_ceil(TILE);
+    let mut keys: Vec<u64> = (0..tiles_y)
+        .into_par_iter()
+        .flat_map_iter(|ty| {
+            let mut out: Vec<u64> = Vec::new();
+            let (v0, v1) = (ty * TILE, ((ty + 1) * TILE).min(frame.height));
+            for tx in 0..tiles_x {
+                let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(frame.width));
+                let (mut dmin, mut dmax) = (f32::INFINITY, 0.0f32);
+                for v in v0..v1 {
+                    for &d in &frame.depth[v * frame.width + u0..v * frame.width + u1] {
+                        if d > 0.0 {
+                            dmin = dmin.min(d);
+                            dmax = dmax.max(d);
+                        }
+                    }
+                }
+                if dmax <= 0.0 {
+                    continue;
+                }
+                if dmax - dmin <= flat {
+                    let (z0, z1) = (dmin - tau_m, dmax + tau_m);
+                    let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
+                    for (u, v, z) in [(u0, v0), (u1 - 1, v0), (u0, v1 - 1), (u1 - 1, v1 - 1)]
+                        .into_iter()
+                        .flat_map(|(u, v)| [(u, v, z0), (u, v, z1)])
+                    {
+                        let ray = [(u as f32 - cx) / fx, (v as f32 - cy) / fy, 1.0];
+                        let c = space.at(ray, z).map(fast_floor);
+                        lo = std::array::from_fn(|k| lo[k].min(c[k]));
+                        hi = std::array::from_fn(|k| hi[k].max(c[k]));
+                    }
+                    for x in lo[0]..=hi[0] {
+                        for y in lo[1]..=hi[1] {
+                            for z in lo[2]..=hi[2] {
+                                out.extend(block_key([x, y, z]));
+                            }
+                        }
+                    }
+                } else {
+                    let mut last = u64::MAX;
+                    for v in v0..v1 {
+                        let y = (v as f32 - cy) / fy;
+                        for u in u0..u1 {
+                            let d = frame.depth[v * frame.width + u];
+                            if d <= 0.0 {
+                                continue;
+                            }
+                            let ray = [(u as f32 - cx) / fx, y, 1.0];
+                            traverse_cells(space.at(ray, d - tau_m), space.at(ray, d + tau_m), 4096, |c| {
+                                if let Some(key) = block_key(c)
+                                    && key != last
+                                {
+                                    out.push(key);
+                                    last = key;
+                                }
+                            });
+                        }
+                    }
+                }
+            }
+            out.sort_unstable();
+            out.dedup();
+            out
+        })
+        .collect();
+    keys.par_sort_unstable();
+    keys.dedup();
+    keys
+}
+
 /// The sorted, unique keys of the blocks crossed by the segments `segment(depth)` along the rays of
 /// every `stride`-th valid pixel.
 fn collect_keys(
@@ -348,29 +468,44 @@ fn collect_keys(
     space: &BlockSpace,
 ) -> Vec<u64> {
     let rows: Vec<usize> = (0..frame.height).step_by(stride).collect();
+    let cols: Vec<usize> = (0..frame.width).step_by(stride).collect();
     let [fx, fy, cx, cy] = frame.k;
     let mut keys: Vec<u64> = rows
         .par_chunks(8)
         .flat_map_iter(|chunk| {
             let mut out: Vec<u64> = Vec::new();
-            let mut last = u64::MAX;
-            for &v in chunk {
-                let y = (v as f32 - cy) / fy;
-                for u in (0..frame.width).step_by(stride) {
-                    let d = frame.depth[v * frame.width + u];
-                    if d <= 0.0 {
-                        continue;
-                    }
-                    let Some((z0, z1)) = segment(d) else { continue };
-                    let ray = [(u as f32 - cx) / fx, y, 1.0];
-                    traverse_cells(space.at(ray, z0), space.at(ray, z1), 4096, |b| {
-                        if let Some(key) = block_key(b)
-                            && key != last
-                        {
-                            out.push(key);
-                            last = key;
+            // Neighbouring rays cross the same few blocks: walk 8×8 pixel tiles and skip keys
+            // seen among the last few, so the sort below sees few duplicates.
+            let mut recent = [u64::MAX; 8];
+            let mut slot = 0;
+            for tile in cols.chunks(8) {
+                for &v in chunk {
+                    let y = (v as f32 - cy) / fy;
+                    for &u in tile {
+                        let d = frame.depth[v * frame.width + u];
+                        if d <= 0.0 {
+                            continue;
                         }
-                    });
+                        let Some((z0, z1)) = segment(d) else { continue };
+                        let ray = [(u as f32 - cx) / fx, y, 1.0];
+                        let (a, b) = (space.at(ray, z0), space.at(ray, z1));
+                        let mut visit = |c: [i32; 3]| {
+                            if let Some(key) = block_key(c)
+                                && !recent.contains(&key)
+                            {
+                                out.push(key);
+                                recent[slot] = key;
+                                slot = (slot + 1) % recent.len();
+                            }
+                        };
+                        let (ca, cb) = (a.map(fast_floor), b.map(fast_floor));
+                        if ca == cb {
+                            // The common case for the short truncation band: one block.
+                            visit(ca);
+                        } else {
+                            traverse_cells(a, b, 4096, visit);
+                        }
+                    }
                 }
             }
             out.sort_unstable();
@@ -416,6 +551,7 @@ impl FrameContext<'_> {
     /// Running weighted average of the truncated projective distance, for voxels with sdf ≥ −τ.
     fn integrate_band(&self, block: &mut Block) {
         let mut band = block.band.take().unwrap_or_default();
+        let mut updated = false;
         self.for_each_voxel(block, |i, p| {
             let Some(px) = self.frame.pixel_at(p) else { return };
             let dz = self.frame.depth[px] - p[2];
@@ -430,8 +566,13 @@ impl FrameContext<'_> {
             let w = band.weight[i];
             band.sdf[i] = (band.sdf[i] * w + tsdf * w_obs) / (w + w_obs);
             band.weight[i] = w + w_obs;
+            updated = true;
         });
-        block.band = Some(band);
+        // A block allocated by the conservative tile test that no voxel of which was updated
+        // (and never was) holds no distances: keep it free-space only.
+        if updated || band.weight.iter().any(|&w| w > 0.0) {
+            block.band = Some(band);
+        }
     }
 
     /// Marks voxels seen as free space farther than τ in front of the measured surface.

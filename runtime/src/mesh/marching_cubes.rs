@@ -111,8 +111,7 @@ type BlockCubes = (Vec<([i32; 3], u8)>, Vec<u64>);
 /// The output is identical for any thread count.
 pub fn marching_cubes(volume: &TsdfVolume) -> Result<TriMesh, MeshRangeError> {
     let order = volume.sorted_block_indices();
-    let per_block: Vec<BlockCubes> =
-        order.par_iter().map(|&bi| block_cubes(volume, &volume.blocks()[bi])).collect();
+    let per_block: Vec<BlockCubes> = order.par_iter().map(|&bi| block_cubes(volume, &volume.blocks()[bi])).collect();
     for (cubes, _) in &per_block {
         if let Some(&(v, _)) = cubes.iter().find(|(v, _)| edge_key([v[0] + 1, v[1] + 1, v[2] + 1], 0).is_none()) {
             return Err(MeshRangeError(v));

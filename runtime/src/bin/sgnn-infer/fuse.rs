@@ -172,6 +172,7 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
             "stats": stats,
             "seconds_load": report.seconds_load,
             "seconds_integrate": report.seconds_integrate,
+            "phases": report.phases,
             "seconds_write": seconds_write,
             "seconds": seconds,
             "frames_per_second": fps,
