@@ -78,12 +78,12 @@ impl DenseConv {
 
     fn cell(&self, b: u32, p: [i32; 3]) -> Option<usize> {
         let mut idx = 0usize;
-        for k in 0..3 {
-            let d = p[k] - self.lo[k];
-            if d < 0 || d >= self.dims[k] as i32 {
+        for ((&c, &lo), &dim) in p.iter().zip(&self.lo).zip(&self.dims) {
+            let d = c - lo;
+            if d < 0 || d >= dim as i32 {
                 return None;
             }
-            idx = idx * self.dims[k] + d as usize;
+            idx = idx * dim + d as usize;
         }
         Some(b as usize * self.dims.iter().product::<usize>() + idx)
     }
