@@ -17,10 +17,10 @@ one batch), so that every implementation convolves exactly the same sites:
              only if the grid fits the memory budget (--dense-max-gb, default 8).
 
 Each measurement: one warm-up call, then --reps timed calls (default $REPS or 3); medians in
-seconds. Thread counts are set with torch.set_num_threads and with omp_set_num_threads in every other
-loaded OpenMP runtime (spconv bundles its own libgomp, which torch does not reach). An
-implementation that fails to
-import is skipped and the reason is recorded under "skipped" in the JSON.
+seconds. Thread counts are set with torch.set_num_threads (spconv's wheel bundles its own libgomp,
+but with torch imported first its OpenMP calls bind to torch's runtime; omp_set_num_threads is
+called in every loaded runtime anyway, and the counts seen are recorded). An implementation that
+fails to import is skipped and the reason is recorded under "skipped" in the JSON.
 
 Agreement: with all 27 kernel slices equal to one matrix W, the output is the sum of W applied to
 every neighbour, whatever a library's offset order or weight layout; spconv is compared with
@@ -40,6 +40,7 @@ import itertools
 import json
 import os
 import platform
+import re
 import statistics
 import sys
 import time
@@ -78,10 +79,12 @@ def openmp_runtimes():
 
 
 def set_threads(t):
-    """torch.set_num_threads only reaches torch's own OpenMP runtime; spconv's wheel bundles a
-    second libgomp (spconv.libs/libgomp-*.so) whose gather/scatter kernels would otherwise use
-    OMP_NUM_THREADS or every core. Set the thread count in every loaded runtime; returns
-    {runtime: omp_get_max_threads()} for the record."""
+    """Thread count for torch and for every OpenMP runtime loaded in the process.
+
+    spconv's wheel bundles a second libgomp (spconv.libs/libgomp-*.so). Since torch is imported
+    first (and loads its libgomp globally), spconv's omp_* / GOMP_* symbols bind to torch's
+    runtime and torch.set_num_threads reaches them; setting the bundled one as well keeps the
+    count right should the binding differ. Returns {runtime: omp_get_max_threads()}."""
     seen = {}
     for path in openmp_runtimes():
         try:
@@ -294,9 +297,15 @@ IMPLS = {"torch-gms": TorchGms, "spconv": Spconv, "dense": Dense}
 def versions():
     v = {"python": platform.python_version(), "torch": torch.__version__, "numpy": np.__version__}
     try:
-        cfg = torch.__config__.show()
-        v["torch_blas"] = next((ln.strip() for ln in cfg.splitlines() if "BLAS_INFO" in ln), "?")
-        v["torch_mkldnn"] = bool(torch.backends.mkldnn.is_available())
+        m = re.search(r"BLAS_INFO=([^,\s]+)", torch.__config__.show())
+        v["torch_blas"] = m.group(1) if m else "?"
+        for line in torch.__config__.parallel_info().splitlines():
+            if "Math Kernel Library Version" in line:
+                v["torch_mkl"] = line.split("Version", 1)[1].split("-")[0].strip()
+            elif "MKL-DNN" in line or "oneDNN" in line:
+                v["torch_onednn"] = line.split("(Git")[0].split()[-1]
+            elif "ATen parallel backend" in line:
+                v["torch_parallel"] = line.split(":", 1)[1].strip()
     except Exception:
         pass
     for mod in ("spconv", "cumm"):
@@ -349,7 +358,6 @@ def main():
 
     # kernel map: timed at every thread count, the last one kept
     res["map_build_s"] = {}
-    maps = None
     for t in args.threads:
         set_threads(t)
         res["map_build_s"][str(t)], _ = measure(lambda: kernel_map(shifted), args.reps)
@@ -383,13 +391,13 @@ def main():
             set_threads(t)
             with torch.no_grad():
                 ref = gms(xk, wm.expand(27, ck, ck).contiguous(), maps)
-            try:
-                err = impls["spconv"].check(xk, wm, ref)
+            try:  # the 2-thread race is intermittent: worst of 3 runs
+                err = max(impls["spconv"].check(xk, wm, ref) for _ in range(3))
             except Exception as e:
                 err = short_error(e)
             res["errors"]["spconv_vs_torch-gms"][str(t)] = err
             log(f"spconv vs torch-gms, {t} thread(s), C={ck}, all slices equal: max rel. error {err}")
-        res["errors"]["method"] = (f"max|y - y_ref| / max|y_ref|, C={ck}, all 27 kernel slices equal "
+        res["errors"]["method"] = (f"max|y - y_ref| / max|y_ref| (worst of 3 runs), C={ck}, all 27 kernel slices equal "
                                    "to one random matrix (offset order and layout do not matter)")
     if "dense" in impls and impls["dense"].fits(4):
         set_threads(args.threads[-1])

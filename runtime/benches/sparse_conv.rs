@@ -21,7 +21,7 @@ use sgnn_runtime::fusion::{FusionParams, Integrator, TsdfVolume, VoxelValue, fus
 use sgnn_runtime::geometry::{UpAlignment, Vec3};
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
 use sgnn_runtime::scene::{demo_camera, demo_room, demo_trajectory};
-use sgnn_runtime::sparse::{ConvWeights, Coord, CoordSet, KernelMap, conv_backward, conv_forward};
+use sgnn_runtime::sparse::{ConvWeights, Coord, CoordSet, KernelMap, conv_backward, conv_forward, sort_for_locality};
 
 fn kitchen() -> Option<PathBuf> {
     let mut dirs: Vec<PathBuf> = std::env::var_os("SGNN_DATA").map(PathBuf::from).into_iter().collect();
@@ -32,12 +32,13 @@ fn kitchen() -> Option<PathBuf> {
 
 /// The voxels SG-NN feeds its first layer: fused, |sdf| < 3 voxels.
 fn input_set(volume: &TsdfVolume) -> CoordSet {
-    let coords: Vec<Coord> = volume
+    let mut coords: Vec<Coord> = volume
         .observed_voxels()
         .into_iter()
         .filter(|&v| matches!(volume.get(v), VoxelValue::Fused { sdf, .. } if sdf.abs() < 3.0))
         .map(|v| Coord::new(0, v[0], v[1], v[2]))
         .collect();
+    sort_for_locality(&mut coords);
     CoordSet::new(coords, 1).expect("fused voxels are unique")
 }
 

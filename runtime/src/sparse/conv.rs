@@ -8,8 +8,8 @@ use rayon::prelude::*;
 
 use super::{KernelMap, NONE};
 
-/// Output rows per work item: the chunk's output (≤ 128 × C floats) and gathered inputs stay in cache.
-const CHUNK: usize = 128;
+/// Output rows per work item: the chunk's output (≤ 256 × C floats) and gathered inputs stay in cache.
+const CHUNK: usize = 256;
 /// The weight gradient is reduced over this many fixed groups of output rows, in order.
 const WEIGHT_GRAD_GROUPS: usize = 16;
 
@@ -108,18 +108,158 @@ fn gemm(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], beta: f32, c: &mut [
     }
 }
 
-/// `out[o] (+)= Σ_k x[table[o·vol + k]] · w[k]` over all output rows, in fixed chunks.
-/// `w` is `[vol, c_in, c_out]`.
-fn table_conv(x: &[f32], c_in: usize, table: &[u32], vol: usize, w: &[f32], c_out: usize, out: &mut [f32]) {
-    if c_out == 0 || c_in == 0 {
+/// Largest channel counts for the fetch-on-demand kernel (accumulators stay in registers).
+/// Measured on the kitchen set (scripts/bench_sparse_conv.sh): at C = 16 it is 1.6× the
+/// gather-GEMM-scatter path; at C = 32 GEMM wins (and AVX-512 codegen was slower than AVX2).
+const DIRECT_MAX_OUT: usize = 16;
+const DIRECT_MAX_IN: usize = 32;
+
+/// Fetch-on-demand for small channel counts: for every output row, read each neighbour's input
+/// row straight from `x` and accumulate `x_row · W_k` in registers — no gather copy, no GEMM call
+/// overhead, no scatter. The same summation order for any chunking.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn direct_rows<const CO: usize>(
+    x: &[f32],
+    c_in: usize,
+    table: &[u32],
+    vol: usize,
+    w: &[f32],
+    o0: usize,
+    bias: Option<&[f32]>,
+    relu: bool,
+    out: &mut [f32],
+) {
+    for (r, row) in out.chunks_exact_mut(CO).enumerate() {
+        let mut acc = [0.0f32; CO];
+        if let Some(b) = bias {
+            acc.copy_from_slice(&b[..CO]);
+        }
+        let t = &table[(o0 + r) * vol..][..vol];
+        for (k, &i) in t.iter().enumerate() {
+            if i == NONE {
+                continue;
+            }
+            let xr = &x[i as usize * c_in..][..c_in];
+            let wk = &w[k * c_in * CO..][..c_in * CO];
+            for (a, &xa) in xr.iter().enumerate() {
+                let wr: &[f32; CO] = wk[a * CO..][..CO].try_into().unwrap_or(&[0.0; CO]);
+                for b in 0..CO {
+                    acc[b] += xa * wr[b];
+                }
+            }
+        }
+        if relu {
+            acc.iter_mut().for_each(|v| *v = v.max(0.0));
+        }
+        row.copy_from_slice(&acc);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn direct_rows_avx2<const CO: usize>(
+    x: &[f32],
+    c_in: usize,
+    table: &[u32],
+    vol: usize,
+    w: &[f32],
+    o0: usize,
+    bias: Option<&[f32]>,
+    relu: bool,
+    out: &mut [f32],
+) {
+    direct_rows::<CO>(x, c_in, table, vol, w, o0, bias, relu, out)
+}
+
+/// Runs the fetch-on-demand kernel for `c_out = CO`, with AVX2+FMA when the CPU has them.
+#[allow(clippy::too_many_arguments)]
+fn direct_dispatch<const CO: usize>(
+    x: &[f32],
+    c_in: usize,
+    table: &[u32],
+    vol: usize,
+    w: &[f32],
+    o0: usize,
+    bias: Option<&[f32]>,
+    relu: bool,
+    out: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+        unsafe { direct_rows_avx2::<CO>(x, c_in, table, vol, w, o0, bias, relu, out) };
+        return;
+    }
+    direct_rows::<CO>(x, c_in, table, vol, w, o0, bias, relu, out)
+}
+
+/// The fetch-on-demand kernel for one chunk, if the channel counts suit it.
+#[allow(clippy::too_many_arguments)]
+fn direct_chunk(
+    x: &[f32],
+    c_in: usize,
+    table: &[u32],
+    vol: usize,
+    w: &[f32],
+    c_out: usize,
+    o0: usize,
+    bias: Option<&[f32]>,
+    relu: bool,
+    out: &mut [f32],
+) -> bool {
+    if c_in > DIRECT_MAX_IN {
+        return false;
+    }
+    match c_out {
+        1 => direct_dispatch::<1>(x, c_in, table, vol, w, o0, bias, relu, out),
+        2 => direct_dispatch::<2>(x, c_in, table, vol, w, o0, bias, relu, out),
+        4 => direct_dispatch::<4>(x, c_in, table, vol, w, o0, bias, relu, out),
+        8 => direct_dispatch::<8>(x, c_in, table, vol, w, o0, bias, relu, out),
+        12 => direct_dispatch::<12>(x, c_in, table, vol, w, o0, bias, relu, out),
+        16 => direct_dispatch::<16>(x, c_in, table, vol, w, o0, bias, relu, out),
+        _ => return false,
+    }
+    debug_assert!(c_out <= DIRECT_MAX_OUT);
+    true
+}
+
+/// `out[o] = act(b + Σ_k x[table[o·vol + k]] · w[k])` over all output rows, in fixed chunks.
+/// `w` is `[vol, c_in, c_out]`; `out` may hold anything (every row is overwritten).
+#[allow(clippy::too_many_arguments)]
+fn table_conv(
+    x: &[f32],
+    c_in: usize,
+    table: &[u32],
+    vol: usize,
+    w: &[f32],
+    c_out: usize,
+    bias: Option<&[f32]>,
+    relu: bool,
+    out: &mut [f32],
+) {
+    if c_out == 0 {
         return;
     }
     out.par_chunks_mut(CHUNK * c_out).enumerate().for_each_init(
         || (Vec::<f32>::new(), Vec::<f32>::new(), Vec::<(u32, u32)>::new()),
         |(a, c, rows), (chunk, out)| {
+            if direct_chunk(x, c_in, table, vol, w, c_out, chunk * CHUNK, bias, relu, out) {
+                return;
+            }
+            // Writing the chunk first (not reading it) matters: reading fresh zeroed pages maps
+            // the shared zero page, and the later write then costs a TLB shootdown on every core.
+            match bias {
+                Some(b) => out.chunks_exact_mut(c_out).for_each(|row| row.copy_from_slice(b)),
+                None => out.fill(0.0),
+            }
             let o0 = chunk * CHUNK;
             let n = out.len() / c_out;
             for k in 0..vol {
+                if c_in == 0 {
+                    break;
+                }
                 rows.clear();
                 for r in 0..n {
                     let i = table[(o0 + r) * vol + k];
@@ -149,6 +289,9 @@ fn table_conv(x: &[f32], c_in: usize, table: &[u32], vol: usize, w: &[f32], c_ou
                     }
                 }
             }
+            if relu {
+                out.iter_mut().for_each(|v| *v = v.max(0.0));
+            }
         },
     );
 }
@@ -161,21 +304,9 @@ pub fn conv_forward(x: &[f32], map: &KernelMap, weights: &ConvWeights, relu: boo
     weights.validate(map)?;
     let (ci, co) = (weights.c_in, weights.c_out);
     check("input features", x.len(), map.n_in() * ci)?;
+    // calloc'd and untouched: `table_conv` writes every chunk before reading it.
     let mut y = vec![0.0f32; map.n_out() * co];
-    table_conv(x, ci, map.table(), map.volume(), &weights.w, co, &mut y);
-    if weights.bias.is_some() || relu {
-        let bias = weights.bias.as_deref();
-        y.par_chunks_mut(CHUNK * co.max(1)).for_each(|rows| {
-            for row in rows.chunks_exact_mut(co.max(1)) {
-                if let Some(b) = bias {
-                    row.iter_mut().zip(b).for_each(|(v, b)| *v += b);
-                }
-                if relu {
-                    row.iter_mut().for_each(|v| *v = v.max(0.0));
-                }
-            }
-        });
-    }
+    table_conv(x, ci, map.table(), map.volume(), &weights.w, co, weights.bias.as_deref(), relu, &mut y);
     Ok(y)
 }
 
@@ -190,7 +321,7 @@ pub fn conv_input_grad(dy: &[f32], map: &KernelMap, weights: &ConvWeights) -> Re
     let (table, mirror) = map.transposed();
     let wt = weights.transposed(mirror);
     let mut dx = vec![0.0f32; map.n_in() * ci];
-    table_conv(dy, co, table, map.volume(), &wt, ci, &mut dx);
+    table_conv(dy, co, table, map.volume(), &wt, ci, None, false, &mut dx);
     Ok(dx)
 }
 

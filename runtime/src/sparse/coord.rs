@@ -12,6 +12,11 @@ pub const COORD_MIN: i32 = -AXIS_BIAS;
 /// Largest coordinate on any axis (131 071: 2.6 km at 2 cm).
 pub const COORD_MAX: i32 = AXIS_BIAS - 1;
 
+/// Sorts sites by [`Coord::locality_key`] (Morton order within each batch index).
+pub fn sort_for_locality(coords: &mut [Coord]) {
+    coords.sort_unstable_by_key(|c| c.locality_key());
+}
+
 /// A site of a sparse tensor: batch index and voxel coordinates `(x, y, z)` at its level.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Coord {
@@ -92,6 +97,22 @@ impl Coord {
     pub fn child(self, o: usize) -> Coord {
         let b = |bit: usize| ((o >> bit) & 1) as i32;
         Coord::new(self.batch, 2 * self.x + b(0), 2 * self.y + b(1), 2 * self.z + b(2))
+    }
+
+    /// A sort key for memory locality: batch, then 8³ blocks in Morton (z-order) order, then the
+    /// voxels of a block in Morton order. Sorting a set by it keeps the 27 neighbours of a site
+    /// close in memory, which is what makes gathers cheap (see [`sort_for_locality`]).
+    pub fn locality_key(self) -> u128 {
+        let spread = |v: u32| -> u128 {
+            let mut out = 0u128;
+            for bit in 0..32 {
+                out |= (((v >> bit) & 1) as u128) << (3 * bit);
+            }
+            out
+        };
+        let u = |c: i32| (c as i64 - COORD_MIN as i64) as u32;
+        let m = spread(u(self.x)) | (spread(u(self.y)) << 1) | (spread(u(self.z)) << 2);
+        ((self.batch as u128) << 100) | m
     }
 
     /// Which child of its parent this site is (0..8, as in [`Coord::child`]).
