@@ -112,7 +112,7 @@ fi
 [[ -n ${BENCH_NICE:-} ]] && ALL_PIN+=(nice -n "$BENCH_NICE")
 
 OUT=$(mktemp -d "${TMPDIR:-/tmp}/bench_fusion.XXXXXX")
-mkdir -p "$OUT/ours" "$OUT/peers"
+mkdir -p "$OUT/ours" "$OUT/ours_same" "$OUT/peers"
 if [[ ${KEEP_TMP:-0} == 1 ]]; then log "results kept in $OUT"; else trap 'rm -rf "$OUT"' EXIT; fi
 
 # ---------------------------------------------------------------- setup + build
@@ -147,6 +147,16 @@ if [[ $SKIP_OURS != 1 ]]; then
     log "ours: mesh (pass $r/$REPS)"
     timed "$OUT/ours/time_mesh.$r.txt" env "${OURS_ENV[@]}" "${ALL_PIN[@]}" \
       "$BIN" mesh "$OUT/kitchen.tsdf" -o "$OUT/kitchen.ply" --summary-json "$OUT/ours/mesh.$r.json"
+  done
+  # The same work as Open3D does: projective distances, no free-space carving (no known state).
+  for r in $(seq 1 "$REPS"); do
+    log "ours (--projective --no-carve): fuse + mesh (pass $r/$REPS)"
+    rm -f "$OUT/kitchen.tsdf"
+    timed "$OUT/ours_same/time_fuse.$r.txt" env "${OURS_ENV[@]}" "${ALL_PIN[@]}" \
+      "$BIN" fuse "$KITCHEN" -o "$OUT/kitchen.tsdf" --voxel-size "$VOXEL" --trunc "$TRUNC_VOX" \
+      --projective --no-carve --summary-json "$OUT/ours_same/fuse.$r.json"
+    timed "$OUT/ours_same/time_mesh.$r.txt" env "${OURS_ENV[@]}" "${ALL_PIN[@]}" \
+      "$BIN" mesh "$OUT/kitchen.tsdf" -o "$OUT/kitchen.ply" --summary-json "$OUT/ours_same/mesh.$r.json"
   done
 fi
 

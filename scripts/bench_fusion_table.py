@@ -74,19 +74,19 @@ def peak_mib(jsons):
     return fmt(max(v) / MIB, 0) if v else "?"
 
 
-def ours_row(d):
-    fuse = [j for j in (load_json(p) for p in sorted(glob.glob(f"{d}/ours/fuse.*.json"))) if j]
-    mesh = [j for j in (load_json(p) for p in sorted(glob.glob(f"{d}/ours/mesh.*.json"))) if j]
+def ours_row(d, sub="ours", name="ours (sgnn-infer)"):
+    fuse = [j for j in (load_json(p) for p in sorted(glob.glob(f"{d}/{sub}/fuse.*.json"))) if j]
+    mesh = [j for j in (load_json(p) for p in sorted(glob.glob(f"{d}/{sub}/mesh.*.json"))) if j]
     if not fuse:
         return None
-    tf = [time_v(p) for p in sorted(glob.glob(f"{d}/ours/time_fuse.*.txt"))]
-    tm = [time_v(p) for p in sorted(glob.glob(f"{d}/ours/time_mesh.*.txt"))]
+    tf = [time_v(p) for p in sorted(glob.glob(f"{d}/{sub}/time_fuse.*.txt"))]
+    tm = [time_v(p) for p in sorted(glob.glob(f"{d}/{sub}/time_mesh.*.txt"))]
     frames = fuse[-1].get("frames_used")
     s_int = med([j.get("seconds_integrate") for j in fuse])
     rss = [j.get("peak_rss_bytes") for j in fuse + mesh if j.get("peak_rss_bytes")]
     trss = [r for r, _ in tf + tm if r]
     return dict(
-        name="ours (sgnn-infer)", frames=frames, skipped=fuse[-1].get("frames_skipped"),
+        name=name, frames=frames, skipped=fuse[-1].get("frames_skipped"),
         fps=(frames / s_int) if frames and s_int else None,
         wall=med([j.get("seconds") for j in fuse]),
         mesh=med([j.get("seconds_mesh") for j in mesh]),
@@ -117,22 +117,23 @@ def main():
     ap.add_argument("--out")
     a = ap.parse_args()
 
-    ours = ours_row(a.results)
+    ours = ours_row(a.results, "ours", "ours (sgnn-infer, default: point-to-plane + free-space carving)")
+    same = ours_row(a.results, "ours_same", "ours, Open3D's work only (`--projective --no-carve`)")
     peers = [r for r in (peer_row(a.results, k, n) for k, n in PEERS) if r]
-    rows = ([ours] if ours else []) + peers
+    rows = [r for r in (ours, same) if r] + peers
     L = []
     L.append("| system | frames used | frames/s (integration) | fuse wall s | mesh s | triangles "
-             "| peak RSS MiB | max RSS MiB (time -v) | frames/s ours/peer | triangles ours/peer |")
+             "| peak RSS MiB | max RSS MiB (time -v) | frames/s ours/peer (default / same work) | triangles ours/peer (default / same work) |")
     L.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
-        is_ours = r is ours
+        is_ours = r is ours or r is same
         L.append("| " + " | ".join([
             r["name"], fmt(r["frames"]), fmt(r["fps"], 1), fmt(r["wall"], 2),
             fmt(r["mesh"], 3), fmt(r["tris"]),
             f"{fmt(r['rss'], 0)} ({r['rss_note']})" if r["rss_note"] else fmt(r["rss"], 0),
             fmt(r["trss"], 0),
-            "–" if is_ours or not ours else ratio(ours["fps"], r["fps"]),
-            "–" if is_ours or not ours else ratio(ours["tris"], r["tris"]),
+            "–" if is_ours or not ours else ratio(ours["fps"], r["fps"]) + (f" / {ratio(same['fps'], r['fps'])}" if same else ""),
+            "–" if is_ours or not ours else ratio(ours["tris"], r["tris"]) + (f" / {ratio(same['tris'], r['tris'])}" if same else ""),
         ]) + " |")
 
     notes = []

@@ -1,15 +1,3 @@
-//! The workspace's one integration-test binary (compile time is the scarce resource).
-//!
-//! Every test checks a result against a reference: analytic geometry, a naive re-computation,
-//! the Khronos glTF validator, or a read-back through an independent library.
+//! The toolchain's integration tests, one binary (the runtime's are in `runtime/tests`).
 
-mod support;
-
-mod cli;
-mod fusion_analytic;
-mod gltf_output;
-mod kitchen;
-mod mesh_sphere;
-mod readers;
-mod sparse_conv;
-mod tsdf_file;
+mod data_real;

@@ -2,7 +2,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::sync::OnceLock;
 
 use sgnn_runtime::fusion::{FusionParams, Integrator, TsdfVolume};
 use sgnn_runtime::geometry::{CameraToWorld, PinholeIntrinsics, UpAlignment, Vec3};
@@ -10,7 +9,7 @@ use sgnn_runtime::scene::AnalyticScene;
 
 /// The workspace root.
 pub fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf).unwrap_or_default()
 }
 
 /// A scratch folder removed when dropped.
@@ -45,38 +44,14 @@ impl Drop for Scratch {
     }
 }
 
-/// The `sgnn-infer` binary of this build, built on first use (it belongs to the `sgnn-runtime`
-/// package, so cargo does not build it for this package's tests by itself).
+/// The `sgnn-infer` binary of this build (cargo builds it for this package's integration tests).
 pub fn sgnn_infer() -> &'static Path {
-    static BIN: OnceLock<PathBuf> = OnceLock::new();
-    BIN.get_or_init(|| {
-        if let Some(p) = std::env::var_os("SGNN_INFER") {
-            return PathBuf::from(p);
-        }
-        let exe = std::env::current_exe().expect("test executable");
-        let profile_dir = exe.parent().and_then(Path::parent).expect("target/<profile>/deps");
-        let release = profile_dir.file_name().is_some_and(|n| n == "release");
-        let mut cmd = Command::new(env!("CARGO"));
-        cmd.current_dir(root()).args(["build", "--quiet", "-p", "sgnn-runtime", "--bin", "sgnn-infer"]);
-        if release {
-            cmd.arg("--release");
-        }
-        let status = cmd.status().expect("run cargo build for sgnn-infer");
-        assert!(status.success(), "cargo build -p sgnn-runtime --bin sgnn-infer failed");
-        let bin = profile_dir.join(format!("sgnn-infer{}", std::env::consts::EXE_SUFFIX));
-        assert!(bin.is_file(), "{} was not built", bin.display());
-        bin
-    })
+    Path::new(env!("CARGO_BIN_EXE_sgnn-infer"))
 }
 
 /// Runs `sgnn-infer` with `args`.
 pub fn run_infer(args: &[&str]) -> Output {
     Command::new(sgnn_infer()).args(args).env("RUST_LOG", "warn").output().expect("run sgnn-infer")
-}
-
-/// Runs the `sgnn` toolchain binary with `args`.
-pub fn run_sgnn(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sgnn")).args(args).output().expect("run sgnn")
 }
 
 pub fn stderr(o: &Output) -> String {

@@ -7,7 +7,7 @@ use std::process::Output;
 use sgnn_runtime::scan::{DepthImage, ScanLayout};
 
 use crate::readers::{demo_frames, write_fixture, write_raw_png};
-use crate::support::{Scratch, assert_valid_gltf, run_infer, run_sgnn, stderr, stdout};
+use crate::support::{Scratch, assert_valid_gltf, run_infer, stderr, stdout};
 
 fn ok(o: &Output) {
     assert!(o.status.success(), "exit {:?}\nstdout: {}\nstderr: {}", o.status.code(), stdout(o), stderr(o));
@@ -76,24 +76,6 @@ fn demo_fuse_mesh_info_round_trip() {
     let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&m_json).expect("summary")).expect("json");
     assert!(m["triangles"].as_u64().expect("triangles") > 10_000, "{m}");
     assert!(std::fs::read(&m_ply).expect("ply").starts_with(b"ply\n"));
-}
-
-#[test]
-fn sgnn_data_real_makes_a_pair_on_one_grid() {
-    let dir = Scratch::new("cli-pair");
-    let scan = dir.path("scan");
-    write_fixture(&scan, ScanLayout::Sgnn, &demo_frames(16));
-    let out = dir.path("pair");
-    let o = run_sgnn(&["data", "real", s(&scan), "-o", s(&out), "--input-frames", "random:0.5@3"]);
-    ok(&o);
-    let input = sgnn_runtime::tsdf::read_tsdf(&out.join("input.tsdf")).expect("input");
-    let target = sgnn_runtime::tsdf::read_tsdf(&out.join("target.tsdf")).expect("target");
-    assert_eq!(input.volume.grid(), target.volume.grid());
-    let (i, t) = (input.volume.observed_voxels(), target.volume.observed_voxels());
-    assert!(i.len() < t.len());
-    let set: std::collections::HashSet<_> = t.into_iter().collect();
-    assert!(i.iter().all(|v| set.contains(v)), "input observes voxels the target does not");
-    assert_eq!(input.source["frames_used"], 8);
 }
 
 /// A scan fixture of 4 demo frames, in this project's layout.

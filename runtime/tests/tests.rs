@@ -1,0 +1,16 @@
+//! The runtime's integration tests, one binary (compile time is the scarce resource; this one
+//! does not link burn).
+//!
+//! Every test checks a result against a reference: analytic geometry, a naive re-computation,
+//! the Khronos glTF validator, or a read-back through an independent library.
+
+mod support;
+
+mod cli;
+mod fusion_analytic;
+mod gltf_output;
+mod kitchen;
+mod mesh_sphere;
+mod readers;
+mod sparse_conv;
+mod tsdf_file;
