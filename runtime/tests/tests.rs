@@ -12,5 +12,6 @@ mod gltf_output;
 mod kitchen;
 mod mesh_sphere;
 mod readers;
+mod sensor_model;
 mod sparse_conv;
 mod tsdf_file;

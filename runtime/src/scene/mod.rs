@@ -1,7 +1,10 @@
-//! Analytic scenes rendered to depth: the reference geometry of the tests and the built-in demo.
+//! Analytic scenes rendered to depth (the reference geometry of the tests and the built-in demo),
+//! and a depth-sensor model for synthetic scans.
 
 mod analytic_scene;
 mod demo_scene;
+mod sensor_model;
 
 pub use analytic_scene::{AnalyticScene, Shape};
 pub use demo_scene::{demo_camera, demo_room, demo_trajectory};
+pub use sensor_model::SensorModel;

@@ -1,0 +1,106 @@
+//! The depth-sensor model against its own definition: σ(z) reproduced within 10 % at three
+//! depths, reproducible from a seed, range limits, grazing-angle and discontinuity dropout.
+
+use sgnn_runtime::SplitMix64;
+use sgnn_runtime::geometry::Vec3;
+use sgnn_runtime::scene::{AnalyticScene, SensorModel, Shape};
+
+use crate::support::{camera, look};
+
+/// A large wall facing the camera at distance `z` (camera at the origin looking along +x).
+fn wall(z: f64) -> AnalyticScene {
+    AnalyticScene { shapes: vec![Shape::Cuboid { centre: Vec3::new(z + 0.5, 0.0, 0.0), half: Vec3::new(0.5, 20.0, 20.0) }] }
+}
+
+#[test]
+fn axial_noise_matches_sigma_at_three_depths() {
+    let k = camera();
+    let pose = look([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]);
+    let model = SensorModel { quantization: 0.0, max_incidence_deg: 90.0, edge_dropout: 0.0, ..SensorModel::default() };
+    for z in [1.0, 2.0, 3.5] {
+        let clean = wall(z).render_depth(&k, &pose, 10.0);
+        let noisy = model.apply(&clean, &k, &mut SplitMix64::new(42));
+        let diffs: Vec<f64> = clean
+            .depth
+            .iter()
+            .zip(&noisy.depth)
+            .filter(|(c, n)| **c > 0.0 && **n > 0.0)
+            .map(|(c, n)| *n as f64 - *c as f64)
+            .collect();
+        assert!(diffs.len() > 70_000, "{} valid pixels", diffs.len());
+        let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+        let std = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / diffs.len() as f64).sqrt();
+        let expected = model.sigma(z);
+        eprintln!("z = {z} m: measured σ {:.5} m, model σ {expected:.5} m, mean {mean:+.6}", std);
+        assert!((std / expected - 1.0).abs() < 0.10, "σ at {z} m: {std} vs {expected}");
+        assert!(mean.abs() < 0.1 * expected, "unbiased");
+    }
+}
+
+#[test]
+fn same_seed_same_image_and_ideal_is_identity() {
+    let k = camera();
+    let pose = look([0.0, 0.0, 0.3], [1.0, 0.2, 0.0]);
+    let clean = wall(2.0).render_depth(&k, &pose, 10.0);
+    let model = SensorModel::default();
+    let a = model.apply(&clean, &k, &mut SplitMix64::new(7));
+    let b = model.apply(&clean, &k, &mut SplitMix64::new(7));
+    let c = model.apply(&clean, &k, &mut SplitMix64::new(8));
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    assert_eq!(SensorModel::IDEAL.apply(&clean, &k, &mut SplitMix64::new(1)), clean);
+    // Quantised to millimetres.
+    assert!(a.depth.iter().filter(|d| **d > 0.0).all(|d| ((*d as f64 * 1000.0) - (*d as f64 * 1000.0).round()).abs() < 1e-3));
+}
+
+#[test]
+fn range_limits_grazing_angles_and_edges_drop_out() {
+    let k = camera();
+    // Beyond the range: nothing.
+    let pose = look([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]);
+    let far = wall(4.5).render_depth(&k, &pose, 10.0);
+    let out = SensorModel::default().apply(&far, &k, &mut SplitMix64::new(1));
+    assert!(out.depth.iter().all(|&d| d == 0.0), "beyond 4 m is invalid");
+    // A floor seen at a shallow angle: the far part (grazing) drops out, the near part stays.
+    let floor =
+        AnalyticScene { shapes: vec![Shape::Cuboid { centre: Vec3::new(0.0, 0.0, -0.5), half: Vec3::new(20.0, 20.0, 0.5) }] };
+    let pose = look([0.0, 0.0, 0.5], [3.0, 0.0, 0.0]);
+    let clean = floor.render_depth(&k, &pose, 10.0);
+    let model = SensorModel { edge_dropout: 0.0, ..SensorModel::default() };
+    let out = model.apply(&clean, &k, &mut SplitMix64::new(1));
+    let valid = |img: &sgnn_runtime::scan::DepthImage, rows: std::ops::Range<u32>| {
+        rows.flat_map(|v| (0..img.width).map(move |u| (u, v))).filter(|&(u, v)| img.at(u, v) > 0.0).count()
+    };
+    // The camera is tilted 9.5° down: the bottom rows see the floor 30° below the horizontal
+    // (kept); rows 109–111 see it 7.4°–7.9° below, i.e. at 82°+ incidence, 3.6–3.9 m away (in
+    // range, but grazing: dropped).
+    assert!(valid(&out, 230..240) > 9 * 320 * 9 / 10, "near floor kept");
+    let horizon_rows = 109..112;
+    assert!(valid(&clean, horizon_rows.clone()) > 0);
+    assert_eq!(valid(&out, horizon_rows), 0, "grazing floor dropped");
+    // A box in front of a wall: pixels on the box's silhouette drop out with probability ~0.5.
+    let scene = AnalyticScene {
+        shapes: vec![
+            Shape::Cuboid { centre: Vec3::new(3.5, 0.0, 0.0), half: Vec3::new(0.5, 20.0, 20.0) },
+            Shape::Cuboid { centre: Vec3::new(1.5, 0.0, 0.0), half: Vec3::new(0.1, 0.3, 0.3) },
+        ],
+    };
+    let pose = look([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]);
+    let clean = scene.render_depth(&k, &pose, 10.0);
+    let model = SensorModel { max_incidence_deg: 90.0, ..SensorModel::default() };
+    let out = model.apply(&clean, &k, &mut SplitMix64::new(3));
+    let (mut edges, mut dropped) = (0, 0);
+    for v in 1..clean.height - 1 {
+        for u in 1..clean.width - 1 {
+            let z = clean.at(u, v);
+            let jump =
+                [(u - 1, v), (u + 1, v), (u, v - 1), (u, v + 1)].iter().any(|&(a, b)| (clean.at(a, b) - z).abs() > 0.05 * z);
+            if jump {
+                edges += 1;
+                dropped += usize::from(out.at(u, v) == 0.0);
+            }
+        }
+    }
+    let share = dropped as f64 / edges as f64;
+    assert!(edges > 500 && (0.4..0.6).contains(&share), "{dropped} of {edges} edge pixels dropped");
+}
