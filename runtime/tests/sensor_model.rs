@@ -1,4 +1,5 @@
-//! The depth-sensor model against its own definition: σ(z) reproduced within 10 % at three
+//! Synthetic depth against its definitions: rendered depth on the exact zero set (every shape),
+//! and the depth-sensor model: σ(z) reproduced within 10 % at three
 //! depths, reproducible from a seed, range limits, grazing-angle and discontinuity dropout.
 
 use sgnn_runtime::SplitMix64;
@@ -103,4 +104,50 @@ fn range_limits_grazing_angles_and_edges_drop_out() {
     }
     let share = dropped as f64 / edges as f64;
     assert!(edges > 500 && (0.4..0.6).contains(&share), "{dropped} of {edges} edge pixels dropped");
+}
+
+/// Rendered depth lies on the zero set of the exact signed distance (noise off): every
+/// back-projected pixel is within 1e-6 m of the surface, for every kind of shape.
+#[test]
+fn rendered_depth_lies_on_the_surface() {
+    let k = camera();
+    let v = Vec3::new;
+    let scene = AnalyticScene {
+        shapes: vec![
+            Shape::Room { centre: v(0.0, 0.0, 1.3), half: v(2.5, 2.0, 1.3) },
+            Shape::Sphere { centre: v(1.0, 0.5, 0.4), radius: 0.4 },
+            Shape::Cuboid { centre: v(-1.0, -0.8, 0.5), half: v(0.4, 0.3, 0.5) },
+            Shape::Cylinder { centre: v(0.8, -1.0, 0.6), radius: 0.2, half_height: 0.6 },
+            Shape::Cylinder { centre: v(-1.2, 1.1, 0.35), radius: 0.03, half_height: 0.35 },
+        ],
+    };
+    let mut checked = 0;
+    for (eye, target) in
+        [([0.0, 0.0, 1.5], [1.0, 0.5, 0.4]), ([0.0, 0.0, 1.4], [0.8, -1.0, 0.6]), ([0.5, 0.5, 1.6], [-1.2, 1.1, 0.3])]
+    {
+        let pose = look(eye, target);
+        let depth = scene.render_depth(&k, &pose, 10.0);
+        for row in 0..k.height {
+            for col in 0..k.width {
+                let z = depth.at(col, row) as f64;
+                if z <= 0.0 {
+                    continue;
+                }
+                let ray = k.ray(col as f64, row as f64);
+                let p_cam = v(ray[0] * z, ray[1] * z, z);
+                let p = pose.0.apply(p_cam);
+                // Depth is stored as f32: allow its rounding (≈ 2.4e-7 relative) on top of 1e-6.
+                let d = scene.signed_distance(p).abs();
+                assert!(d < 1e-6 + 3e-7 * z, "pixel ({col}, {row}) at {p:?}: {d} m off the surface");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 200_000);
+    // The cylinder's distance at known points.
+    let c = Shape::Cylinder { centre: v(0.0, 0.0, 0.0), radius: 1.0, half_height: 2.0 };
+    assert!((c.signed_distance(v(3.0, 0.0, 0.0)) - 2.0).abs() < 1e-12);
+    assert!((c.signed_distance(v(0.0, 0.0, 5.0)) - 3.0).abs() < 1e-12);
+    assert!((c.signed_distance(v(0.0, 0.5, 0.0)) + 0.5).abs() < 1e-12);
+    assert!((c.signed_distance(v(4.0, 0.0, 6.0)) - 5.0).abs() < 1e-12, "corner: √(3² + 4²)");
 }

@@ -20,6 +20,15 @@ pub enum Shape {
         /// Half the edge lengths, each > 0.
         half: Vec3,
     },
+    /// A vertical (z-axis) cylinder: lamps, bins, plant pots, table legs.
+    Cylinder {
+        /// Centre (half-way up the axis).
+        centre: Vec3,
+        /// Radius, > 0.
+        radius: f64,
+        /// Half the height, > 0.
+        half_height: f64,
+    },
     /// Everything *outside* an axis-aligned box: the floor, walls and ceiling of a room seen from inside.
     Room {
         /// Centre of the free interior.
@@ -58,6 +67,11 @@ impl Shape {
         match *self {
             Shape::Sphere { centre, radius } => (p - centre).norm() - radius,
             Shape::Cuboid { centre, half } => box_sdf(p, centre, half),
+            Shape::Cylinder { centre, radius, half_height } => {
+                let dr = ((p.x - centre.x).powi(2) + (p.y - centre.y).powi(2)).sqrt() - radius;
+                let dz = (p.z - centre.z).abs() - half_height;
+                dr.max(dz).min(0.0) + (dr.max(0.0).powi(2) + dz.max(0.0).powi(2)).sqrt()
+            }
             Shape::Room { centre, half } => -box_sdf(p, centre, half),
         }
     }
@@ -78,6 +92,35 @@ impl Shape {
             Shape::Cuboid { centre, half } => {
                 let (t0, _) = box_interval(o, d, centre, half)?;
                 (t0 > 0.0).then_some(t0)
+            }
+            Shape::Cylinder { centre, radius, half_height } => {
+                // Inside the infinite cylinder: a·t² + 2b·t + c ≤ 0 in the xy plane.
+                let (ox, oy) = (o.x - centre.x, o.y - centre.y);
+                let (a, b, c) = (d.x * d.x + d.y * d.y, ox * d.x + oy * d.y, ox * ox + oy * oy - radius * radius);
+                let (r0, r1) = if a < 1e-15 {
+                    if c > 0.0 {
+                        return None;
+                    }
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                } else {
+                    let disc = b * b - a * c;
+                    if disc < 0.0 {
+                        return None;
+                    }
+                    let s = disc.sqrt();
+                    ((-b - s) / a, (-b + s) / a)
+                };
+                let (z0, z1) = if d.z.abs() < 1e-15 {
+                    if (o.z - centre.z).abs() > half_height {
+                        return None;
+                    }
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                } else {
+                    let (p, q) = ((centre.z - half_height - o.z) / d.z, (centre.z + half_height - o.z) / d.z);
+                    (p.min(q), p.max(q))
+                };
+                let (t0, t1) = (r0.max(z0), r1.min(z1));
+                (t0 <= t1 && t0 > 0.0).then_some(t0)
             }
             Shape::Room { centre, half } => {
                 let (t0, t1) = box_interval(o, d, centre, half)?;
