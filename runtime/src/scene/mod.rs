@@ -3,8 +3,10 @@
 
 mod analytic_scene;
 mod demo_scene;
+mod ground_truth;
 mod sensor_model;
 
 pub use analytic_scene::{AnalyticScene, Shape};
 pub use demo_scene::{demo_camera, demo_room, demo_trajectory};
+pub use ground_truth::GroundTruthError;
 pub use sensor_model::SensorModel;
