@@ -151,3 +151,28 @@ fn rendered_depth_lies_on_the_surface() {
     assert!((c.signed_distance(v(0.0, 0.5, 0.0)) + 0.5).abs() < 1e-12);
     assert!((c.signed_distance(v(4.0, 0.0, 6.0)) - 5.0).abs() < 1e-12, "corner: √(3² + 4²)");
 }
+
+/// Trajectories stay inside the room at camera height, are reproducible from a seed, and see
+/// the room: most pixels of every frame hit a surface within the sensor's range.
+#[test]
+fn trajectories_stay_in_the_room_and_see_it() {
+    use sgnn_runtime::scene::TrajectoryConfig;
+    let (lo, hi) = (Vec3::new(-2.0, -1.5, 0.0), Vec3::new(2.5, 1.5, 2.6));
+    let scene = AnalyticScene { shapes: vec![Shape::Room { centre: (lo + hi) * 0.5, half: (hi - lo) * 0.5 }] };
+    let cfg = TrajectoryConfig::default();
+    let k = camera();
+    let walk = cfg.handheld(lo, hi, 60, &mut SplitMix64::new(4));
+    let pano = cfg.panoramas(lo, hi, 3, 8, &mut SplitMix64::new(4));
+    assert_eq!(walk.len(), 60);
+    assert_eq!(pano.len(), 3 * 8 * 3);
+    assert_eq!(walk, cfg.handheld(lo, hi, 60, &mut SplitMix64::new(4)), "same seed, same path");
+    for p in walk.iter().chain(&pano) {
+        let c = p.centre();
+        assert!(c.x > lo.x + 0.49 && c.x < hi.x - 0.49 && c.y > lo.y + 0.49 && c.y < hi.y - 0.49, "{c:?} near a wall");
+        assert!((1.2 - 1e-9..=1.7 + 1e-9).contains(&(c.z - lo.z)), "height {}", c.z);
+        assert!(p.0.rotation.orthonormality_error() < 1e-9);
+        let depth = scene.render_depth(&k, p, 10.0);
+        let seen = depth.depth.iter().filter(|&&d| d > 0.4 && d < 4.0).count();
+        assert!(seen as f64 > 0.8 * depth.depth.len() as f64, "{c:?}: only {seen} pixels in range");
+    }
+}
