@@ -13,6 +13,7 @@ mod ground_truth;
 mod kitchen;
 mod mesh_sphere;
 mod readers;
+mod room_generator;
 mod sensor_model;
 mod sparse_conv;
 mod tsdf_file;

@@ -4,11 +4,13 @@
 mod analytic_scene;
 mod demo_scene;
 mod ground_truth;
+mod room_generator;
 mod sensor_model;
 mod trajectory;
 
 pub use analytic_scene::{AnalyticScene, Shape};
 pub use demo_scene::{demo_camera, demo_room, demo_trajectory};
 pub use ground_truth::GroundTruthError;
+pub use room_generator::{Furniture, FurnitureKind, RoomDescription, overlaps};
 pub use sensor_model::SensorModel;
 pub use trajectory::TrajectoryConfig;
