@@ -27,6 +27,26 @@ enum Command {
 
 #[derive(Debug, Subcommand)]
 enum DataCommand {
+    /// Generate synthetic scenes with complete ground truth: per scene a procedural room
+    /// (scene.json), a handheld scan with sensor noise (scan/, this project's layout) and the
+    /// gt / target (all frames) / input (a subset) TSDFs; splits train/val/test by scene index.
+    Generate {
+        /// Number of scenes.
+        #[arg(long, default_value_t = 10)]
+        scenes: usize,
+        /// Dataset seed (same seed → byte-identical files).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Frames per scan.
+        #[arg(long, default_value_t = 100)]
+        frames: usize,
+        /// The input's frames (see `sgnn-infer fuse --help`).
+        #[arg(long, default_value = "random:0.5")]
+        input_frames: String,
+        /// Output folder.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Make a self-supervised input/target pair from a real scan: input.tsdf (a subset of the
     /// frames) and target.tsdf (all frames), on one grid.
     Real {
@@ -63,6 +83,19 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Data(DataCommand::Generate { scenes, seed, frames, input_frames, output }) => {
+            anyhow::ensure!(scenes > 0, "--scenes must be at least 1");
+            anyhow::ensure!(frames > 0, "--frames must be at least 1");
+            let _: FrameSelection = input_frames.parse()?;
+            let options = sgnn::data::GenerateOptions { scenes, seed, frames, input_frames, ..Default::default() };
+            let bar = indicatif::ProgressBar::new(scenes as u64);
+            let started = std::time::Instant::now();
+            let summary = sgnn::data::generate_dataset(&output, &options, &bar)?;
+            bar.finish_and_clear();
+            let n = summary["scenes"].as_array().map_or(0, Vec::len);
+            println!("generated {n} scenes in {:.1} s into {}", started.elapsed().as_secs_f64(), output.display());
+            Ok(())
+        }
         Command::Data(DataCommand::Real { scan, output, input_frames, voxel_size, trunc, gravity }) => {
             let fusion = FusionParams { voxel_size, truncation_voxels: trunc, ..FusionParams::default() };
             fusion.validate()?;

@@ -59,3 +59,51 @@ fn sgnn_data_real_makes_a_pair_on_one_grid() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/scan"));
 }
+
+#[test]
+fn sgnn_data_generate_is_seeded_and_consistent() {
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-generate", std::process::id())));
+    let run = |out: &std::path::Path| {
+        let o = Command::new(env!("CARGO_BIN_EXE_sgnn"))
+            .args(["data", "generate", "--scenes", "3", "--seed", "5", "--frames", "12", "-o", out.to_str().expect("utf-8")])
+            .output()
+            .expect("run sgnn");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let (a, b) = (dir.0.join("a"), dir.0.join("b"));
+    run(&a);
+    run(&b);
+    for (split, name) in [("train", "scene_0000"), ("val", "scene_0001"), ("test", "scene_0002")] {
+        for f in [
+            "scene.json",
+            "gt.tsdf",
+            "target.tsdf",
+            "input.tsdf",
+            "scan/depth/000011.png",
+            "scan/pose/000000.txt",
+            "scan/camera.json",
+        ] {
+            let (pa, pb) = (a.join(split).join(name).join(f), b.join(split).join(name).join(f));
+            let (x, y) = (std::fs::read(&pa).expect("file"), std::fs::read(&pb).expect("file"));
+            assert!(x == y, "{} differs between two runs with the same seed", pa.display());
+        }
+        let scene = a.join(split).join(name);
+        let input = read_tsdf(&scene.join("input.tsdf")).expect("input").volume;
+        let target = read_tsdf(&scene.join("target.tsdf")).expect("target").volume;
+        let gt = read_tsdf(&scene.join("gt.tsdf")).expect("gt").volume;
+        // Input ⊆ target (observed), and the target's surface lies on the ground truth's band.
+        let t: std::collections::HashSet<_> = target.observed_voxels().into_iter().collect();
+        assert!(input.observed_voxels().iter().all(|v| t.contains(v)), "{split}: input observes more than the target");
+        let near: Vec<_> =
+            target.observed_voxels().into_iter().filter(|&v| target.sdf(v).is_some_and(|s| s.abs() <= 1.0)).collect();
+        let on_gt = near.iter().filter(|&&v| gt.sdf(v).is_some_and(|s| s.abs() <= 2.0)).count();
+        assert!(
+            on_gt as f64 >= 0.95 * near.len() as f64,
+            "{split}: {on_gt} of {} near-surface target voxels on the GT surface",
+            near.len()
+        );
+    }
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("dataset.json")).expect("dataset.json")).expect("json");
+    assert_eq!(summary["scenes"].as_array().map(Vec::len), Some(3));
+}

@@ -1,0 +1,153 @@
+//! Synthetic training data: procedural rooms scanned along a handheld path with a depth-sensor
+//! model, written in the readers' layout, with the ground-truth, target (all frames) and input
+//! (a subset) TSDFs of every scene on one grid.
+
+use std::path::{Path, PathBuf};
+
+use indicatif::ProgressBar;
+use sgnn_runtime::SplitMix64;
+use sgnn_runtime::fusion::{FuseScanError, FusionParams, fuse_scan};
+use sgnn_runtime::geometry::{UpAlignment, Vec3};
+use sgnn_runtime::scan::{FrameSelection, Scan, ScanError, ScanLayout, ScanOptions, ScanWriteError, ScanWriter};
+use sgnn_runtime::scene::{GroundTruthError, RoomDescription, SensorModel, TrajectoryConfig, demo_camera};
+use sgnn_runtime::tsdf::{TsdfFileError, write_tsdf};
+
+/// Why generating the dataset failed.
+#[derive(Debug, thiserror::Error)]
+pub enum GenerateError {
+    /// A folder or file could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A scan could not be written.
+    #[error(transparent)]
+    Write(#[from] ScanWriteError),
+    /// A written scan could not be read back.
+    #[error(transparent)]
+    Scan(#[from] ScanError),
+    /// Fusion failed.
+    #[error(transparent)]
+    Fuse(#[from] FuseScanError),
+    /// The ground truth failed.
+    #[error(transparent)]
+    GroundTruth(#[from] GroundTruthError),
+    /// A TSDF could not be written.
+    #[error(transparent)]
+    Tsdf(#[from] TsdfFileError),
+}
+
+/// How to generate a dataset.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct GenerateOptions {
+    /// Number of scenes (split 80 / 10 / 10 into train, val, test, at least one each for ≥ 3).
+    pub scenes: usize,
+    /// Seed of the whole dataset; scene `i` uses seed `seed·1_000_003 + i`.
+    pub seed: u64,
+    /// Frames per scan. Default 100.
+    pub frames: usize,
+    /// Furniture per 4 m² of floor. Default 1.
+    pub density: f64,
+    /// The input's frames. Default `random:0.5` (the paper removes about half).
+    pub input_frames: String,
+    /// Fusion parameters (2 cm, τ = 3 voxels).
+    pub fusion: FusionParams,
+    /// The sensor model.
+    pub sensor: SensorModel,
+}
+
+impl Default for GenerateOptions {
+    fn default() -> Self {
+        GenerateOptions {
+            scenes: 10,
+            seed: 0,
+            frames: 100,
+            density: 1.0,
+            input_frames: "random:0.5".into(),
+            fusion: FusionParams::default(),
+            sensor: SensorModel::default(),
+        }
+    }
+}
+
+/// The split of scene `i` of `n`.
+pub fn split_of(i: usize, n: usize) -> &'static str {
+    let (val, test) = ((n / 10).max(usize::from(n >= 3)), (n / 10).max(usize::from(n >= 3)));
+    if i < n - val - test {
+        "train"
+    } else if i < n - test {
+        "val"
+    } else {
+        "test"
+    }
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> GenerateError + '_ {
+    move |source| GenerateError::Io { path: path.into(), source }
+}
+
+/// Generates the dataset into `out/<split>/scene_NNNN/` (`scene.json`, `scan/`, `gt.tsdf`,
+/// `target.tsdf`, `input.tsdf`) and `out/dataset.json`. `progress` advances per scene.
+pub fn generate_dataset(
+    out: &Path,
+    options: &GenerateOptions,
+    progress: &ProgressBar,
+) -> Result<serde_json::Value, GenerateError> {
+    let selection: FrameSelection = options.input_frames.parse().map_err(|e| GenerateError::Io {
+        path: out.into(),
+        source: std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("{e}")),
+    })?;
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    progress.set_length(options.scenes as u64);
+    let mut scenes = Vec::new();
+    for i in 0..options.scenes {
+        let seed = options.seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+        let split = split_of(i, options.scenes);
+        let dir = out.join(split).join(format!("scene_{i:04}"));
+        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+        let room = RoomDescription::generate(seed, options.density);
+        let json = serde_json::to_string_pretty(&room).unwrap_or_default();
+        let p = dir.join("scene.json");
+        sgnn_runtime::atomic_write_bytes(&p, json.as_bytes()).map_err(io(&p))?;
+        // Scan: render, apply the sensor, write in this project's layout.
+        let scene = room.scene();
+        let k = demo_camera();
+        let [x, y, z] = room.size;
+        let (lo, hi) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(x, y, z));
+        let mut rng = SplitMix64::new(seed ^ 0x5CA7);
+        let poses = TrajectoryConfig::default().handheld(lo, hi, options.frames, &mut rng);
+        let scan_dir = dir.join("scan");
+        let mut writer = ScanWriter::create(&scan_dir, ScanLayout::Sgnn, k)?;
+        for pose in &poses {
+            let clean = scene.render_depth(&k, pose, 2.0 * (x + y + z));
+            writer.push(&options.sensor.apply(&clean, &k, &mut rng), pose)?;
+        }
+        writer.finish()?;
+        // Target (all frames), input (subset), ground truth: one grid, z up already.
+        let scan = Scan::open(&scan_dir, &ScanOptions::default())?;
+        let hidden = ProgressBar::hidden();
+        let (target, t_rep) = fuse_scan(&scan, &FrameSelection::All, options.fusion, UpAlignment::NONE, &hidden)?;
+        let (input, i_rep) = fuse_scan(&scan, &selection, options.fusion, UpAlignment::NONE, &hidden)?;
+        let grid = *target.grid();
+        let pad = 4.0 * options.fusion.voxel_size as f64;
+        let gt = scene.ground_truth_volume(grid, options.fusion.truncation_voxels, [-pad; 3], [x + pad, y + pad, z + pad])?;
+        let source = |role: &str, frames: usize| serde_json::json!({ "scene": i, "seed": seed, "role": role, "frames_used": frames, "fusion": options.fusion });
+        write_tsdf(&dir.join("target.tsdf"), &target, source("target", t_rep.frames_used))?;
+        write_tsdf(&dir.join("input.tsdf"), &input, source("input", i_rep.frames_used))?;
+        write_tsdf(&dir.join("gt.tsdf"), &gt, source("ground truth", 0))?;
+        scenes.push(serde_json::json!({
+            "name": format!("scene_{i:04}"), "split": split, "seed": seed, "size_m": room.size,
+            "furniture": room.furniture.len(), "frames": poses.len(),
+            "input_frames": i_rep.frames_used, "target_voxels": target.stats().fused_voxels,
+            "input_voxels": input.stats().fused_voxels, "gt_voxels": gt.stats().fused_voxels,
+        }));
+        progress.inc(1);
+    }
+    let summary = serde_json::json!({ "format": "sgnn-synthetic", "version": 1, "options": options, "scenes": scenes });
+    let p = out.join("dataset.json");
+    sgnn_runtime::atomic_write_bytes(&p, format!("{summary:#}\n").as_bytes()).map_err(io(&p))?;
+    Ok(summary)
+}
