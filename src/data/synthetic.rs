@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use indicatif::ProgressBar;
+use rayon::prelude::*;
 use sgnn_runtime::SplitMix64;
 use sgnn_runtime::fusion::{FuseScanError, FusionParams, fuse_scan};
 use sgnn_runtime::geometry::{UpAlignment, Vec3};
@@ -120,10 +121,19 @@ pub fn generate_dataset(
         let mut rng = SplitMix64::new(seed ^ 0x5CA7);
         let poses = TrajectoryConfig::default().handheld(lo, hi, options.frames, &mut rng);
         let scan_dir = dir.join("scan");
+        // Frames render in parallel; each frame's sensor noise has its own seed, so the files
+        // do not depend on the thread count.
+        let images: Vec<_> = poses
+            .par_iter()
+            .enumerate()
+            .map(|(f, pose)| {
+                let mut noise = SplitMix64::new(seed ^ (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                options.sensor.apply(&scene.render_depth(&k, pose, 2.0 * (x + y + z)), &k, &mut noise)
+            })
+            .collect();
         let mut writer = ScanWriter::create(&scan_dir, ScanLayout::Sgnn, k)?;
-        for pose in &poses {
-            let clean = scene.render_depth(&k, pose, 2.0 * (x + y + z));
-            writer.push(&options.sensor.apply(&clean, &k, &mut rng), pose)?;
+        for (image, pose) in images.iter().zip(&poses) {
+            writer.push(image, pose)?;
         }
         writer.finish()?;
         // Target (all frames), input (subset), ground truth: one grid, z up already.
