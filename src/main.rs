@@ -3,12 +3,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use clap::{Parser, Subcommand};
 use sgnn::data::{PairOptions, make_scan_pair};
 use sgnn::runtime::fusion::FusionParams;
-use sgnn::runtime::geometry::{UpAlignment, Vec3};
-use sgnn::runtime::scan::{FrameSelection, read_numbers};
+use sgnn::runtime::geometry::UpAlignment;
+use sgnn::runtime::scan::{FrameSelection, read_gravity};
 
 /// The SG-NN toolchain: training data, training, export, evaluation.
 #[derive(Debug, Parser)]
@@ -100,12 +99,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let fusion = FusionParams { voxel_size, truncation_voxels: trunc, ..FusionParams::default() };
             fusion.validate()?;
             let alignment = match gravity {
-                Some(p) => {
-                    let v = read_numbers(&p)?;
-                    anyhow::ensure!(v.len() == 3, "{}: a gravity direction needs 3 numbers, found {}", p.display(), v.len());
-                    UpAlignment::from_gravity(Vec3::new(v[0], v[1], v[2]))
-                        .with_context(|| format!("{}: gravity direction is zero or not finite", p.display()))?
-                }
+                Some(p) => read_gravity(&p)?,
                 None => UpAlignment::NONE,
             };
             let input_frames: FrameSelection = input_frames.parse()?;

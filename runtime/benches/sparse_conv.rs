@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, Throughput};
 use sgnn_runtime::SplitMix64;
 use sgnn_runtime::fusion::{FusionParams, Integrator, TsdfVolume, VoxelValue, fuse_scan};
-use sgnn_runtime::geometry::{UpAlignment, Vec3};
+use sgnn_runtime::geometry::UpAlignment;
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
 use sgnn_runtime::scene::{demo_camera, demo_room, demo_trajectory};
 use sgnn_runtime::sparse::{ConvWeights, Coord, CoordSet, KernelMap, conv_backward, conv_forward, sort_for_locality};
@@ -46,8 +46,7 @@ fn voxel_set() -> (CoordSet, String) {
     let params = FusionParams::default();
     if let Some(dir) = kitchen() {
         let scan = Scan::open(&dir, &ScanOptions::default()).expect("kitchen");
-        let g = sgnn_runtime::scan::read_numbers(&dir.join("gravity-direction.txt")).expect("gravity");
-        let up = UpAlignment::from_gravity(Vec3::new(g[0], g[1], g[2])).expect("gravity");
+        let up = sgnn_runtime::scan::read_gravity(&dir.join("gravity-direction.txt")).expect("gravity");
         let (volume, _) = fuse_scan(&scan, &FrameSelection::All, params, up, &indicatif::ProgressBar::hidden()).expect("fuse");
         return (input_set(&volume), "7-Scenes kitchen, 500 frames, 2 cm, |sdf| < 3".into());
     }

@@ -144,6 +144,9 @@ fn bad_scans_fail_cleanly_naming_the_file() {
     fuse_fails(&dir, &scan, &["--trunc", "0"], &["truncation"]);
     fuse_fails(&dir, &scan, &["--frames", "every:0"], &["frame selection"]);
     fuse_fails(&dir, &scan, &["--up", "0,0,0"], &["up vector"]);
+    let gravity = dir.path("gravity.txt");
+    std::fs::write(&gravity, "0 1\n").expect("gravity");
+    fuse_fails(&dir, &scan, &["--up", s(&gravity)], &["gravity.txt", "3 numbers"]);
     fuse_fails(&dir, &scan, &["--intrinsics", "1,2,3"], &["intrinsics"]);
 
     let missing = dir.path("no-such-scan");

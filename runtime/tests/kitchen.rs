@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 
 use sgnn_runtime::fusion::{FusionParams, fuse_scan};
-use sgnn_runtime::geometry::{UpAlignment, Vec3};
+
 use sgnn_runtime::mesh::{marching_cubes, write_glb};
-use sgnn_runtime::scan::{FrameSelection, Scan, ScanLayout, ScanOptions, read_numbers};
+use sgnn_runtime::scan::{FrameSelection, Scan, ScanLayout, ScanOptions};
 
 use crate::support::{Scratch, assert_valid_gltf, root};
 
@@ -32,8 +32,7 @@ fn kitchen_fuses_into_one_coherent_mesh_and_subsets_observe_less() {
     let scan = Scan::open(&dir, &ScanOptions::default()).expect("open kitchen");
     assert_eq!(scan.layout, ScanLayout::Sgnn);
     assert_eq!(scan.frames.len(), 500);
-    let g = read_numbers(&dir.join("gravity-direction.txt")).expect("gravity");
-    let up = UpAlignment::from_gravity(Vec3::new(g[0], g[1], g[2])).expect("gravity");
+    let up = sgnn_runtime::scan::read_gravity(&dir.join("gravity-direction.txt")).expect("gravity");
     let params = FusionParams::default();
     let hidden = indicatif::ProgressBar::hidden();
     let (full, report) = fuse_scan(&scan, &FrameSelection::All, params, up, &hidden).expect("fuse all");

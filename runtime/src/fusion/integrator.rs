@@ -437,7 +437,7 @@ fn collect_band_keys(frame: &PreparedFrame, tau_m: f32, flat: f32, space: &Block
                                 continue;
                             }
                             let ray = [(u as f32 - cx) / fx, y, 1.0];
-                            traverse_cells(space.at(ray, d - tau_m), space.at(ray, d + tau_m), 4096, |c| {
+                            trace_ray(space, ray, d - tau_m, d + tau_m, |c| {
                                 if let Some(key) = block_key(c)
                                     && key != last
                                 {
@@ -457,6 +457,19 @@ fn collect_band_keys(frame: &PreparedFrame, tau_m: f32, flat: f32, space: &Block
     keys.par_sort_unstable();
     keys.dedup();
     keys
+}
+
+/// Visits the blocks that the ray `ray` (unit camera depth) crosses between depths `z0` and `z1`.
+#[inline]
+fn trace_ray(space: &BlockSpace, ray: [f32; 3], z0: f32, z1: f32, mut visit: impl FnMut([i32; 3])) {
+    let (a, b) = (space.at(ray, z0), space.at(ray, z1));
+    let (ca, cb) = (a.map(fast_floor), b.map(fast_floor));
+    if ca == cb {
+        // Both ends in one block: the traversal would visit just that block.
+        visit(ca);
+    } else {
+        traverse_cells(a, b, 4096, visit);
+    }
 }
 
 /// The sorted, unique keys of the blocks crossed by the segments `segment(depth)` along the rays of
@@ -488,8 +501,7 @@ fn collect_keys(
                         }
                         let Some((z0, z1)) = segment(d) else { continue };
                         let ray = [(u as f32 - cx) / fx, y, 1.0];
-                        let (a, b) = (space.at(ray, z0), space.at(ray, z1));
-                        let mut visit = |c: [i32; 3]| {
+                        trace_ray(space, ray, z0, z1, |c| {
                             if let Some(key) = block_key(c)
                                 && !recent.contains(&key)
                             {
@@ -497,14 +509,7 @@ fn collect_keys(
                                 recent[slot] = key;
                                 slot = (slot + 1) % recent.len();
                             }
-                        };
-                        let (ca, cb) = (a.map(fast_floor), b.map(fast_floor));
-                        if ca == cb {
-                            // The common case for the short truncation band: one block.
-                            visit(ca);
-                        } else {
-                            traverse_cells(a, b, 4096, visit);
-                        }
+                        });
                     }
                 }
             }

@@ -14,5 +14,5 @@ pub use frame_selection::{DEFAULT_SELECTION_SEED, FrameSelection, FrameSelection
 pub use scan::{Frame, Scan, ScanError, ScanOptions, SkippedFrame};
 pub use scan_layout::ScanLayout;
 pub use scan_writer::{ScanWriteError, ScanWriter};
-pub use text_matrix::{read_camera_matrix, read_numbers};
+pub use text_matrix::{read_camera_matrix, read_gravity, read_numbers};
 pub use tum::{FREIBURG_INTRINSICS, TUM_DEPTH_SCALE, TUM_MAX_TIME_DIFFERENCE, freiburg_camera};

@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use super::ScanError;
+use crate::geometry::{UpAlignment, Vec3};
 
 /// Reads all whitespace-separated numbers of a text file. `inf`/`-inf` parse (ScanNet marks
 /// lost tracking with them); anything else that is not a number is an error naming the file.
@@ -53,6 +54,18 @@ pub fn read_camera_matrix(path: &Path) -> Result<[f64; 4], ScanError> {
         });
     }
     Ok([fx, fy, cx, cy])
+}
+
+/// Reads a gravity direction (3 numbers, pointing *down*, as 7-Scenes' `gravity-direction.txt`)
+/// and returns the alignment that rotates the world so that up is +z.
+pub fn read_gravity(path: &Path) -> Result<UpAlignment, ScanError> {
+    let v = read_numbers(path)?;
+    let bad = |message: String| ScanError::Parse { path: path.into(), message };
+    if v.len() != 3 {
+        return Err(bad(format!("a gravity direction needs 3 numbers, found {}", v.len())));
+    }
+    UpAlignment::from_gravity(Vec3::new(v[0], v[1], v[2]))
+        .ok_or_else(|| bad(format!("gravity direction {v:?} is zero or not finite")))
 }
 
 /// The path with a message, for the error of a missing required file.

@@ -7,7 +7,7 @@ use anyhow::{Context, anyhow, bail};
 use serde_json::json;
 use sgnn_runtime::fusion::{FusionParams, TsdfVolume, fuse_scan};
 use sgnn_runtime::geometry::{UpAlignment, Vec3};
-use sgnn_runtime::scan::{FrameSelection, Scan, ScanLayout, ScanOptions, freiburg_camera, read_camera_matrix, read_numbers};
+use sgnn_runtime::scan::{FrameSelection, Scan, ScanLayout, ScanOptions, freiburg_camera, read_camera_matrix, read_gravity};
 use sgnn_runtime::tsdf::write_tsdf;
 
 use crate::args::{FuseArgs, FusionArgs, LayoutArg};
@@ -38,12 +38,7 @@ pub fn parse_up(up: Option<&str>) -> anyhow::Result<UpAlignment> {
     let Some(s) = up else { return Ok(UpAlignment::NONE) };
     let path = Path::new(s);
     if path.is_file() {
-        let v = read_numbers(path)?;
-        if v.len() != 3 {
-            bail!("{}: a gravity direction needs 3 numbers, found {}", path.display(), v.len());
-        }
-        return UpAlignment::from_gravity(Vec3::new(v[0], v[1], v[2]))
-            .ok_or_else(|| anyhow!("{}: gravity direction {v:?} is zero or not finite", path.display()));
+        return Ok(read_gravity(path)?);
     }
     let v = parse_vector(s).ok_or_else(|| anyhow!("--up {s:?}: neither a file nor an up vector x,y,z"))?;
     UpAlignment::from_up(v).ok_or_else(|| anyhow!("--up {s:?}: the up vector is zero or not finite"))
