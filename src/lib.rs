@@ -5,8 +5,13 @@
 //! fusion, TSDF files, meshing) lives in [`sgnn_runtime`], re-exported here as [`runtime`].
 //!
 //! * [`data`]: self-supervised training pairs — an input TSDF fused from a subset of a scan's
-//!   frames and a target TSDF fused from all of them, on one grid.
+//!   frames and a target TSDF fused from all of them, on one grid; synthetic scenes; crops.
+//! * [`sparse`]: burn layers over the runtime's sparse kernels (a custom autodiff op).
+//! * [`model`]: the SG-NN network.
 
 pub mod data;
+pub mod model;
+pub mod sparse;
+pub mod train;
 
 pub use sgnn_runtime as runtime;

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use anyhow::Context;
 use clap::{Parser, Subcommand};
 use sgnn::data::{PairOptions, make_scan_pair};
 use sgnn::runtime::fusion::FusionParams;
@@ -22,6 +23,33 @@ enum Command {
     /// Training data.
     #[command(subcommand)]
     Data(DataCommand),
+    /// Train SG-NN self-supervised on incomplete scans (progressive, checkpointed, resumable).
+    Train {
+        /// Configuration (JSON; missing fields take the preset's defaults). Without it the
+        /// preset is used.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Preset when no --config is given: `cpu` (4 cm, 32×32×64 crops, ≈4 h on 2 cores) or
+        /// `paper` (2 cm, 64×64×128, batch 8).
+        #[arg(long, default_value = "cpu")]
+        preset: String,
+        /// Data: a synthetic dataset folder (dataset.json) or a scan pair folder (input.tsdf +
+        /// target.tsdf, from `sgnn data real`); repeat to mix.
+        #[arg(long, required = true)]
+        data: Vec<PathBuf>,
+        /// Run folder: config.json, checkpoints/, latest.json, metrics.jsonl.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Continue from the run's latest checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// Stop after this iteration (resumable); default: the configured total.
+        #[arg(long)]
+        stop_at: Option<usize>,
+        /// Print the effective configuration and exit.
+        #[arg(long)]
+        print_config: bool,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -42,6 +70,12 @@ enum DataCommand {
         /// The input's frames (see `sgnn-infer fuse --help`).
         #[arg(long, default_value = "random:0.5")]
         input_frames: String,
+        /// Voxel edge, metres (the CPU default model trains at 4 cm; the paper used 2 cm).
+        #[arg(long, default_value_t = 0.02)]
+        voxel_size: f32,
+        /// Furniture per 4 m² of floor.
+        #[arg(long, default_value_t = 1.0)]
+        density: f64,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -80,13 +114,78 @@ fn main() -> ExitCode {
     }
 }
 
+fn train_config(config: Option<PathBuf>, preset: &str) -> anyhow::Result<sgnn::train::TrainConfig> {
+    let base = sgnn::train::TrainConfig::preset(preset)
+        .ok_or_else(|| anyhow::anyhow!("unknown preset {preset:?} (expected cpu or paper)"))?;
+    let Some(path) = config else { return Ok(base) };
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    // Fields missing from the file keep the preset's values.
+    let mut merged = serde_json::to_value(&base)?;
+    let patch: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}: not valid JSON", path.display()))?;
+    merge(&mut merged, patch);
+    let config: sgnn::train::TrainConfig =
+        serde_json::from_value(merged).with_context(|| format!("{}: not a training configuration", path.display()))?;
+    config.validate().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    Ok(config)
+}
+
+fn merge(base: &mut serde_json::Value, patch: serde_json::Value) {
+    match (base, patch) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(p)) => {
+            for (k, v) in p {
+                merge(b.entry(k).or_insert(serde_json::Value::Null), v);
+            }
+        }
+        (b, p) => *b = p,
+    }
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Data(DataCommand::Generate { scenes, seed, frames, input_frames, output }) => {
+        Command::Train { config, preset, data, output, resume, stop_at, print_config } => {
+            let config = train_config(config, &preset)?;
+            if print_config {
+                println!("{}", serde_json::to_string_pretty(&config)?);
+                return Ok(());
+            }
+            let style =
+                indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta} {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                    .progress_chars("=> ");
+            let bar = indicatif::ProgressBar::new(0).with_style(style.clone()).with_prefix("loading");
+            let t = std::time::Instant::now();
+            let training_data = sgnn::train::TrainingData::load(&data, config.voxel_size, &bar)?;
+            bar.finish_and_clear();
+            let mb: usize = training_data.train.iter().chain(&training_data.val).map(|s| s.bytes()).sum::<usize>() >> 20;
+            println!(
+                "data: {} training and {} validation scenes ({mb} MiB) loaded in {:.1} s",
+                training_data.train.len(),
+                training_data.val.len(),
+                t.elapsed().as_secs_f64()
+            );
+            let bar = indicatif::ProgressBar::new(0).with_style(style).with_prefix("training");
+            let options = sgnn::train::TrainOptions { resume, stop_at };
+            let summary = sgnn::train::train(&config, &training_data, &output, &options, &bar)?;
+            bar.finish_and_clear();
+            println!(
+                "trained iterations {}..{} in {:.1} s ({} parameters); checkpoint {}",
+                summary.started_at,
+                summary.step,
+                summary.seconds,
+                summary.parameters,
+                summary.checkpoint.display()
+            );
+            Ok(())
+        }
+        Command::Data(DataCommand::Generate { scenes, seed, frames, input_frames, voxel_size, density, output }) => {
             anyhow::ensure!(scenes > 0, "--scenes must be at least 1");
             anyhow::ensure!(frames > 0, "--frames must be at least 1");
+            anyhow::ensure!(density.is_finite() && density >= 0.0, "--density must be a non-negative number");
             let _: FrameSelection = input_frames.parse()?;
-            let options = sgnn::data::GenerateOptions { scenes, seed, frames, input_frames, ..Default::default() };
+            let fusion = FusionParams { voxel_size, ..FusionParams::default() };
+            fusion.validate()?;
+            let options =
+                sgnn::data::GenerateOptions { scenes, seed, frames, input_frames, density, fusion, ..Default::default() };
             let bar = indicatif::ProgressBar::new(scenes as u64);
             let started = std::time::Instant::now();
             let summary = sgnn::data::generate_dataset(&output, &options, &bar)?;

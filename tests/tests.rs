@@ -1,3 +1,5 @@
 //! The toolchain's integration tests, one binary (the runtime's are in `runtime/tests`).
 
 mod data_real;
+mod sparse_layers;
+mod training;

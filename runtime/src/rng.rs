@@ -12,6 +12,19 @@ impl SplitMix64 {
         SplitMix64 { state: seed }
     }
 
+    /// The current state: `SplitMix64::new(g.state())` continues exactly where `g` is (for
+    /// checkpoints that resume a random stream).
+    pub fn state(&self) -> u64 {
+        self.state
+    }
+
+    /// A standard normal sample (Box–Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = 1.0 - self.unit_f64();
+        let u2 = self.unit_f64();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);

@@ -1,7 +1,12 @@
-//! Training data: input/target TSDF pairs from real scans, and synthetic scenes with ground truth.
+//! Training data: input/target TSDF pairs from real scans, synthetic scenes with ground truth,
+//! and the crop sampler that feeds training.
 
+mod crop_sampler;
 mod scan_pair;
+mod scene_grid;
 mod synthetic;
 
+pub use crop_sampler::{Batch, CropConfig, CropSampler, LevelTargets, MissingRule, Supervision};
 pub use scan_pair::{PairError, PairOptions, PairReport, ScanPair, make_scan_pair};
+pub use scene_grid::{SceneGrid, SceneGridError};
 pub use synthetic::{GenerateError, GenerateOptions, generate_dataset, split_of};

@@ -1,0 +1,104 @@
+//! The sparse convolution as a differentiable burn operation: forward and both gradients are
+//! the runtime's kernels ([`sgnn_runtime::sparse::conv_forward`] and friends), so training and
+//! inference run one implementation.
+//!
+//! The op works on the `flex` CPU backend, with and without autodiff. On an autodiff device it
+//! registers a backward step through burn's backend-extension API (see
+//! `docs/notes/burn-custom-autodiff-op.md`).
+
+use std::sync::Arc;
+
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::flex::FlexTensor;
+use burn::backend::{Autodiff, Flex, TensorMetadata};
+use burn::tensor::{Tensor, TensorData};
+use sgnn_runtime::sparse::{ConvWeights, KernelMap, conv_forward, conv_input_grad, conv_weight_grad};
+
+type Ad = Autodiff<Flex>;
+
+fn contiguous_f32(t: FlexTensor) -> FlexTensor {
+    if t.as_slice::<f32>().is_some() { t } else { t.to_contiguous() }
+}
+
+fn slice(t: &FlexTensor) -> &[f32] {
+    t.as_slice::<f32>().expect("sparse conv: features and weights must be contiguous f32 tensors on the flex backend")
+}
+
+fn flex(values: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(values, shape))
+}
+
+fn weights(w: &FlexTensor) -> ConvWeights {
+    let s = w.shape();
+    ConvWeights { volume: s[0], c_in: s[1], c_out: s[2], w: slice(w).to_vec(), bias: None }
+}
+
+fn forward(x: &FlexTensor, w: &FlexTensor, map: &KernelMap) -> FlexTensor {
+    let cw = weights(w);
+    let y = conv_forward(slice(x), map, &cw, false).expect("sparse conv: feature rows, weights and kernel map disagree");
+    flex(y, vec![map.n_out(), cw.c_out])
+}
+
+#[derive(Debug)]
+struct SparseConvBackward {
+    map: Arc<KernelMap>,
+}
+
+impl Backward<Flex, 2> for SparseConvBackward {
+    type State = (FlexTensor, FlexTensor);
+
+    fn backward(self, ops: Ops<Self::State, 2>, grads: &mut Gradients, _checkpointer: &mut Checkpointer) {
+        let [node_x, node_w] = ops.parents;
+        let dy = contiguous_f32(grads.consume::<Flex>(&ops.node));
+        let (x, w) = ops.state;
+        let cw = weights(&w);
+        if let Some(node) = node_x {
+            let dx = conv_input_grad(slice(&dy), &self.map, &cw).expect("sparse conv backward: shapes");
+            grads.register::<Flex>(node.id, flex(dx, vec![self.map.n_in(), cw.c_in]));
+        }
+        if let Some(node) = node_w {
+            let (dw, _) = conv_weight_grad(slice(&x), slice(&dy), &self.map, &cw).expect("sparse conv backward: shapes");
+            grads.register::<Flex>(node.id, flex(dw, vec![cw.volume, cw.c_in, cw.c_out]));
+        }
+    }
+}
+
+/// `y = conv(x, w)` over `map`, differentiable in `x` and `w` on an autodiff flex device.
+///
+/// # Shapes
+/// * `x`: `[map.n_in(), c_in]`, `w`: `[map.volume(), c_in, c_out]` → `[map.n_out(), c_out]`.
+///
+/// # Panics
+/// If the tensors are not on the flex backend or their shapes disagree with the map (both are
+/// programming errors: the model builds maps and features together).
+pub fn sparse_conv(x: Tensor<2>, w: Tensor<3>, map: Arc<KernelMap>) -> Tensor<2> {
+    assert_eq!(x.dims()[0], map.n_in(), "sparse conv: {} feature rows for a map with {} inputs", x.dims()[0], map.n_in());
+    assert_eq!(w.dims()[0], map.volume(), "sparse conv: weight volume {} for a map of volume {}", w.dims()[0], map.volume());
+    assert_eq!(x.dims()[1], w.dims()[1], "sparse conv: {} feature channels for weights with {} inputs", x.dims()[1], w.dims()[1]);
+    if x.is_autodiff() || w.is_autodiff() {
+        let (x, w) = (x.autodiff(), w.autodiff());
+        let xa = x.try_into_primitive::<Ad>().expect("sparse conv: an autodiff flex tensor (no checkpointing) expected");
+        let wa = w.try_into_primitive::<Ad>().expect("sparse conv: an autodiff flex tensor (no checkpointing) expected");
+        let xp = contiguous_f32(xa.primitive().clone());
+        let wp = contiguous_f32(wa.primitive().clone());
+        let step = SparseConvBackward { map: map.clone() };
+        let out = match <SparseConvBackward as Backward<Flex, 2>>::prepare::<NoCheckpointing>(step, [xa.node(), wa.node()])
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => {
+                let y = forward(&xp, &wp, &map);
+                prep.finish((xp, wp), y)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(forward(&xp, &wp, &map)),
+        };
+        Tensor::<2>::from_primitive::<Ad>(out)
+    } else {
+        let xp = contiguous_f32(x.try_into_primitive::<Flex>().expect("sparse conv: a flex tensor expected"));
+        let wp = contiguous_f32(w.try_into_primitive::<Flex>().expect("sparse conv: a flex tensor expected"));
+        Tensor::<2>::from_primitive::<Flex>(forward(&xp, &wp, &map))
+    }
+}

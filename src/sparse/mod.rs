@@ -1,0 +1,12 @@
+//! Sparse layers for training: burn glue over the runtime's coordinate sets, kernel maps and
+//! convolution kernels (one implementation for training and inference).
+
+mod bn_relu;
+mod conv_op;
+mod sparse_conv;
+mod sparse_tensor;
+
+pub use bn_relu::BnRelu;
+pub use conv_op::sparse_conv;
+pub use sparse_conv::{SparseConv, SparseConvConfig, SparseConvKind};
+pub use sparse_tensor::{SparseTensor, dense_cell, gather_rows, index_tensor};

@@ -1,0 +1,15 @@
+//! Self-supervised training: losses, progressive growing, the training loop, checkpoints.
+
+mod checkpoint;
+mod loss;
+mod schedule;
+mod train_config;
+mod trainer;
+mod training_data;
+
+pub use checkpoint::{CheckpointError, CheckpointState, latest_checkpoint, load_checkpoint, save_checkpoint};
+pub use loss::{Losses, bce_with_logits, log_transform, sgnn_losses};
+pub use schedule::ScheduleConfig;
+pub use train_config::TrainConfig;
+pub use trainer::{MetricsLine, TrainError, TrainOptions, TrainSummary, read_metrics, train};
+pub use training_data::{TrainingData, TrainingDataError};

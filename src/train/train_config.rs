@@ -1,0 +1,109 @@
+//! The training configuration, saved as `config.json` beside the checkpoints.
+
+use crate::data::CropConfig;
+use crate::model::SgnnConfig;
+
+use super::ScheduleConfig;
+
+/// Everything that defines a training run; all randomness flows from `seed`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// The one seed: model initialisation, crop sampling, validation crops.
+    pub seed: u64,
+    /// Voxel edge the data must have, metres.
+    pub voxel_size: f32,
+    /// The network.
+    pub model: SgnnConfig,
+    /// Crops and targets.
+    pub crop: CropConfig,
+    /// Progressive growing.
+    pub schedule: ScheduleConfig,
+    /// Crops per batch.
+    pub batch_size: usize,
+    /// Total iterations.
+    pub iterations: usize,
+    /// Adam learning rate (β = 0.9, 0.999, ε = 1e-8, no weight decay as SG-NN).
+    pub learning_rate: f64,
+    /// Checkpoint every this many iterations (and at the end).
+    pub checkpoint_every: usize,
+    /// Validate every this many iterations (0 = never).
+    pub validate_every: usize,
+    /// Fixed validation crops (drawn once from the seed).
+    pub validation_crops: usize,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig::cpu()
+    }
+}
+
+impl TrainConfig {
+    /// The CPU default: 4 cm voxels, 32×32×64 crops (the paper's 1.28 × 1.28 × 2.56 m crop at half
+    /// the resolution, 1/8 the voxels), batch 4, the paper's network and four levels, levels
+    /// entering every 1000 iterations (the surface stage at 4000), 10 000 iterations: about
+    /// 1.2 s per iteration with every level running on the 2-core development machine, ≈ 3.3 h.
+    pub fn cpu() -> TrainConfig {
+        TrainConfig {
+            seed: 0,
+            voxel_size: 0.04,
+            model: SgnnConfig::default(),
+            crop: CropConfig::default(),
+            schedule: ScheduleConfig { level_iterations: 1000, fade: 100, surface_weight: 1.0 },
+            batch_size: 4,
+            iterations: 10_000,
+            learning_rate: 1e-3,
+            checkpoint_every: 100,
+            validate_every: 500,
+            validation_crops: 32,
+        }
+    }
+
+    /// The paper's sizes: 2 cm, 64×64×128 crops, batch 8, levels every 2000 iterations,
+    /// ≈ 43 k iterations (4 epochs of the paper's 85 k crops).
+    pub fn paper() -> TrainConfig {
+        TrainConfig {
+            voxel_size: 0.02,
+            crop: CropConfig { dims: [64, 64, 128], ..CropConfig::default() },
+            schedule: ScheduleConfig::default(),
+            batch_size: 8,
+            iterations: 43_000,
+            checkpoint_every: 2000,
+            validate_every: 2000,
+            validation_crops: 64,
+            ..TrainConfig::cpu()
+        }
+    }
+
+    /// A named preset: `cpu` or `paper`.
+    pub fn preset(name: &str) -> Option<TrainConfig> {
+        match name {
+            "cpu" => Some(TrainConfig::cpu()),
+            "paper" => Some(TrainConfig::paper()),
+            _ => None,
+        }
+    }
+
+    /// Checks the configuration; the message says what is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        self.model.validate()?;
+        self.crop.validate()?;
+        if self.crop.levels != self.model.levels {
+            return Err(format!("crop.levels ({}) must equal model.levels ({})", self.crop.levels, self.model.levels));
+        }
+        if self.batch_size == 0 || self.batch_size > 255 {
+            return Err(format!("batch_size must be 1..=255 (got {})", self.batch_size));
+        }
+        if self.checkpoint_every == 0 {
+            return Err("checkpoint_every must be positive".into());
+        }
+        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+            return Err(format!("learning_rate must be positive (got {})", self.learning_rate));
+        }
+        if !(self.voxel_size.is_finite() && self.voxel_size > 0.0) {
+            return Err(format!("voxel_size must be positive (got {})", self.voxel_size));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,178 @@
+//! Training on a tiny configuration: the full model's input gradient against finite
+//! differences, empty targets without NaN, and resume reproducing an uninterrupted run.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use burn::tensor::{Device, Tensor, TensorData};
+use sgnn::data::{CropConfig, CropSampler, PairOptions, SceneGrid, make_scan_pair};
+use sgnn::model::{DenseUnetConfig, Sgnn, SgnnConfig};
+use sgnn::runtime::SplitMix64;
+use sgnn::runtime::fusion::FusionParams;
+use sgnn::runtime::scan::{FrameSelection, ScanLayout, ScanWriter};
+use sgnn::runtime::scene::{demo_camera, demo_room, demo_trajectory};
+use sgnn::runtime::sparse::KernelMapCache;
+use sgnn::sparse::SparseTensor;
+use sgnn::train::{ScheduleConfig, TrainConfig, TrainOptions, TrainingData, read_metrics, sgnn_losses, train};
+
+struct Scratch(PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The demo room scanned with 24 frames, input = every other frame, at 6 cm.
+fn scene(dir: &std::path::Path) -> Arc<SceneGrid> {
+    let scan = dir.join("scan");
+    let (room, k) = (demo_room(), demo_camera());
+    let mut w = ScanWriter::create(&scan, ScanLayout::Sgnn, k).expect("create scan");
+    for p in demo_trajectory(24) {
+        w.push(&room.render_depth(&k, &p, 8.0), &p).expect("frame");
+    }
+    w.finish().expect("finish");
+    let options = PairOptions {
+        fusion: FusionParams { voxel_size: 0.06, ..FusionParams::default() },
+        input_frames: "every:2".parse::<FrameSelection>().expect("selection"),
+        ..PairOptions::default()
+    };
+    let (pair, _) = make_scan_pair(&scan, &options, None, &indicatif::ProgressBar::hidden()).expect("pair");
+    Arc::new(SceneGrid::from_volumes("demo", &pair.input, &pair.target, None).expect("scene"))
+}
+
+fn tiny() -> TrainConfig {
+    TrainConfig {
+        seed: 3,
+        voxel_size: 0.06,
+        model: SgnnConfig {
+            levels: 3,
+            encoder_dim: 4,
+            dense: DenseUnetConfig { enc: [6, 8], dec: [8, 6], c_out: 6 },
+            refine_dim: 4,
+            fcn_scales: 2,
+            ..SgnnConfig::default()
+        },
+        crop: CropConfig { dims: [16, 16, 32], levels: 3, min_input_voxels: 50, ..CropConfig::default() },
+        schedule: ScheduleConfig { level_iterations: 2, fade: 0, surface_weight: 1.0 },
+        batch_size: 2,
+        iterations: 8,
+        learning_rate: 1e-3,
+        checkpoint_every: 3,
+        validate_every: 0,
+        validation_crops: 0,
+    }
+}
+
+/// The loss; the kept sites of every level are recorded into `kept` when it is empty and
+/// replayed from it otherwise (so the sparse structure is the same for every evaluation).
+fn loss_at(
+    model: &Sgnn,
+    input: &SparseTensor,
+    batch: &sgnn::data::Batch,
+    config: &TrainConfig,
+    kept: &mut Vec<Vec<u32>>,
+) -> (f32, Tensor<1>) {
+    let maps = KernelMapCache::new();
+    let run = vec![true; config.model.levels + 1];
+    let record = kept.is_empty();
+    let mut prune = |h: usize, logits: &[f32]| {
+        if record {
+            kept.push(model.keep(logits));
+        }
+        kept[h].clone()
+    };
+    let out = model.forward_with_pruning(input, batch.size, batch.dims, &run, &maps, &mut prune).expect("forward");
+    assert!(!out.levels.is_empty() && out.surface.is_some(), "every level should run");
+    let l = sgnn_losses(&out, batch, &run.iter().map(|_| 1.0).collect::<Vec<_>>(), true);
+    let v = l.total.clone().into_data().convert::<f32>().as_slice::<f32>().expect("f32")[0];
+    (v, l.total)
+}
+
+#[test]
+fn full_model_input_gradient_matches_finite_differences() {
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-fd", std::process::id())));
+    let config = tiny();
+    let sampler = CropSampler::new(vec![scene(&dir.0)], config.crop.clone()).expect("sampler");
+    let batch = sampler.sample(2, &mut SplitMix64::new(11));
+    let dev = Device::flex().autodiff();
+    let model = config.model.init(config.seed, &dev);
+    let n = batch.input_sdf.len();
+    assert!(n > 100, "the crops should hold input voxels ({n})");
+    let make = |eps: f32, dir: &[f32]| {
+        let v: Vec<f32> = batch.input_sdf.iter().zip(dir).map(|(s, d)| s + eps * d).collect();
+        let t = Sgnn::input_tensor(batch.input_coords.clone(), v, &dev).expect("input");
+        SparseTensor::new(t.set.clone(), t.features.require_grad())
+    };
+    let x = make(0.0, &vec![0.0; n]);
+    let mut kept = Vec::new();
+    let (_, total) = loss_at(&model, &x, &batch, &config, &mut kept);
+    let g = total.backward();
+    let grad = x.features.grad(&g).expect("input gradient").into_data().convert::<f32>().try_into_vec::<f32>().expect("f32");
+    // Along the gradient's direction the derivative is |∇L|: large against the finite-difference
+    // noise of ReLU kinks, and wrong in sign or size if any layer's backward is.
+    let norm = grad.iter().map(|g| g * g).sum::<f32>().sqrt();
+    assert!(norm > 0.0 && norm.is_finite(), "gradient norm {norm}");
+    let v: Vec<f32> = grad.iter().map(|g| g / norm).collect();
+    let analytic = norm;
+    let eps = 2e-3;
+    let (lp, _) = loss_at(&model, &make(eps, &v), &batch, &config, &mut kept);
+    let (lm, _) = loss_at(&model, &make(-eps, &v), &batch, &config, &mut kept);
+    let numeric = (lp - lm) / (2.0 * eps);
+    let rel = (analytic - numeric).abs() / analytic.abs().max(1e-3);
+    assert!(rel < 0.05, "directional derivative: autodiff {analytic}, finite differences {numeric} (relative error {rel})");
+}
+
+#[test]
+fn losses_are_finite_when_nothing_is_known() {
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-empty", std::process::id())));
+    let config = tiny();
+    let sampler = CropSampler::new(vec![scene(&dir.0)], config.crop.clone()).expect("sampler");
+    let mut batch = sampler.sample(1, &mut SplitMix64::new(2));
+    for level in &mut batch.levels {
+        level.occ.iter_mut().for_each(|o| *o = -1);
+    }
+    let dev = Device::flex().autodiff();
+    let model = config.model.init(config.seed, &dev);
+    let input = Sgnn::input_tensor(batch.input_coords.clone(), batch.input_sdf.clone(), &dev).expect("input");
+    let (v, total) = loss_at(&model, &input, &batch, &config, &mut Vec::new());
+    assert_eq!(v, 0.0);
+    let _ = total.backward();
+    // An empty input: the dense stage still predicts, no NaN.
+    let empty = Sgnn::input_tensor(vec![], vec![], &dev).expect("empty input");
+    let maps = KernelMapCache::new();
+    let out = model.forward(&empty, 1, batch.dims, &[true; 4], &maps).expect("forward");
+    let l = sgnn_losses(&out, &batch, &[1.0; 4], true);
+    assert!(l.total.into_data().convert::<f32>().as_slice::<f32>().expect("f32")[0].is_finite());
+    let _ = Tensor::<2>::from_data(TensorData::new(vec![0.0f32; 0], [0, 1]), &dev);
+}
+
+#[test]
+fn resume_reproduces_an_uninterrupted_run() {
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-resume", std::process::id())));
+    let config = tiny();
+    let data = TrainingData { train: vec![scene(&dir.0)], val: vec![] };
+    let bar = indicatif::ProgressBar::hidden();
+    let full = dir.0.join("full");
+    let s = train(&config, &data, &full, &TrainOptions::default(), &bar).expect("uninterrupted run");
+    assert_eq!(s.step, 8);
+    let split = dir.0.join("split");
+    train(&config, &data, &split, &TrainOptions { stop_at: Some(4), ..TrainOptions::default() }, &bar).expect("first half");
+    // Without --resume an existing run is refused.
+    assert!(train(&config, &data, &split, &TrainOptions::default(), &bar).is_err());
+    // A different configuration is refused.
+    let other = TrainConfig { learning_rate: 2e-3, ..config.clone() };
+    assert!(train(&other, &data, &split, &TrainOptions { resume: true, ..TrainOptions::default() }, &bar).is_err());
+    let s = train(&config, &data, &split, &TrainOptions { resume: true, ..TrainOptions::default() }, &bar).expect("resumed");
+    assert_eq!((s.started_at, s.step), (4, 8), "resumes from the checkpoint written at the stop");
+    let (a, b) = (read_metrics(&full), read_metrics(&split));
+    assert_eq!(a.len(), 8);
+    assert_eq!(b.len(), 8);
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.step, y.step);
+        assert_eq!(x.loss.to_bits(), y.loss.to_bits(), "step {}: {} vs {}", x.step, x.loss, y.loss);
+        assert_eq!(x.bce, y.bce);
+    }
+    assert!(a.iter().any(|m| m.surface.is_some()), "the surface stage should have run");
+    assert!(full.join("config.json").is_file() && full.join("latest.json").is_file());
+}
