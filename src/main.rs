@@ -50,6 +50,11 @@ enum Command {
         #[arg(long)]
         print_config: bool,
     },
+    /// Re-render a run's curves.png (loss curves, validation IoU per level) from metrics.jsonl.
+    Curves {
+        /// The run folder.
+        run: PathBuf,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -142,6 +147,18 @@ fn merge(base: &mut serde_json::Value, patch: serde_json::Value) {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Curves { run } => {
+            let path = run.join("config.json");
+            let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+            let config: sgnn::train::TrainConfig =
+                serde_json::from_str(&text).with_context(|| format!("{}: not a training configuration", path.display()))?;
+            let metrics = sgnn::train::read_metrics(&run);
+            anyhow::ensure!(!metrics.is_empty(), "{}: no metrics", run.join("metrics.jsonl").display());
+            sgnn::train::write_curves(&run, &metrics, config.iterations, config.schedule.level_iterations, config.model.levels)
+                .with_context(|| format!("writing {}", run.join("curves.png").display()))?;
+            println!("wrote {} ({} metric lines)", run.join("curves.png").display(), metrics.len());
+            Ok(())
+        }
         Command::Train { config, preset, data, output, resume, stop_at, print_config } => {
             let config = train_config(config, &preset)?;
             if print_config {
@@ -163,6 +180,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 training_data.val.len(),
                 t.elapsed().as_secs_f64()
             );
+            let params = config.model.init(config.seed, &burn::tensor::Device::flex().autodiff()).trainable_parameters();
+            println!("model: {params} trainable parameters ({} levels; the paper's network has 643735)", config.model.levels);
             let bar = indicatif::ProgressBar::new(0).with_style(style).with_prefix("training");
             let options = sgnn::train::TrainOptions { resume, stop_at };
             let summary = sgnn::train::train(&config, &training_data, &output, &options, &bar)?;

@@ -175,4 +175,103 @@ fn resume_reproduces_an_uninterrupted_run() {
     }
     assert!(a.iter().any(|m| m.surface.is_some()), "the surface stage should have run");
     assert!(full.join("config.json").is_file() && full.join("latest.json").is_file());
+    let png = std::fs::read(full.join("curves.png")).expect("curves.png");
+    assert_eq!(&png[1..4], b"PNG");
+}
+
+#[test]
+fn default_network_has_the_papers_parameter_count() {
+    let model = SgnnConfig::default().init(0, &Device::flex().autodiff());
+    assert_eq!(model.trainable_parameters(), 643_735);
+}
+
+#[test]
+fn sgnn_train_cli_reports_bad_input() {
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-cli", std::process::id())));
+    std::fs::create_dir_all(&dir.0).expect("scratch");
+    let sgnn = env!("CARGO_BIN_EXE_sgnn");
+    let run = |args: &[&str]| std::process::Command::new(sgnn).args(args).output().expect("run sgnn");
+    // The effective configuration: the preset with the file's fields merged in.
+    let cfg = dir.0.join("c.json");
+    std::fs::write(&cfg, r#"{"batch_size": 2, "crop": {"dims": [32, 32, 32]}}"#).expect("config");
+    let out = run(&["train", "--config", cfg.to_str().unwrap(), "--data", "x", "-o", "y", "--print-config"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let printed: TrainConfig = serde_json::from_slice(&out.stdout).expect("printed config");
+    assert_eq!((printed.batch_size, printed.crop.dims, printed.voxel_size), (2, [32, 32, 32], 0.04));
+    for (body, expect) in [
+        ("{not json", "not valid JSON"),
+        (r#"{"batch_sise": 2}"#, "not a training configuration"),
+        (r#"{"crop": {"dims": [30, 32, 32]}}"#, "multiple of 32"),
+    ] {
+        std::fs::write(&cfg, body).expect("config");
+        let out = run(&["train", "--config", cfg.to_str().unwrap(), "--data", "x", "-o", "y"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(expect) && err.contains("c.json"), "{body}: {err}");
+    }
+    let out = run(&["train", "--data", dir.0.to_str().unwrap(), "-o", dir.0.join("run").to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("neither a synthetic dataset"), "{err}");
+    let out = run(&["train", "--preset", "gpu", "--data", "x", "-o", "y"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown preset"));
+}
+
+#[test]
+fn crops_have_pooled_level_targets_and_are_seeded() {
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-crops", std::process::id())));
+    let scene = scene(&dir.0);
+    let config = tiny();
+    let sampler = CropSampler::new(vec![scene.clone()], config.crop.clone()).expect("sampler");
+    let a = sampler.sample(2, &mut SplitMix64::new(21));
+    let b = sampler.sample(2, &mut SplitMix64::new(21));
+    assert_eq!((&a.input_coords, &a.input_sdf, &a.levels), (&b.input_coords, &b.input_sdf, &b.levels), "same seed, same batch");
+    let tau = scene.truncation;
+    // Level 0 against the scene itself.
+    let d = a.dims;
+    for (bi, (_, origin)) in a.origins.iter().enumerate() {
+        for x in 0..d[0] {
+            for y in 0..d[1] {
+                for z in 0..d[2] {
+                    let v = [origin[0] + x as i32, origin[1] + y as i32, origin[2] + z as i32];
+                    let i = ((bi * d[0] + x) * d[1] + y) * d[2] + z;
+                    let expect = match scene.target(v) {
+                        Some(t) if t >= -1.0 => i8::from(t.abs() < tau),
+                        _ => -1,
+                    };
+                    assert_eq!(a.levels[0].occ[i], expect);
+                }
+            }
+        }
+    }
+    assert!(a.input_sdf.iter().all(|s| s.abs() < tau));
+    // Naive pooling reference for every coarser level.
+    for r in 1..a.levels.len() {
+        let (f, c) = (&a.levels[r - 1], &a.levels[r]);
+        for bi in 0..a.size {
+            for x in 0..c.dims[0] {
+                for y in 0..c.dims[1] {
+                    for z in 0..c.dims[2] {
+                        let children: Vec<usize> = (0..8)
+                            .map(|o| {
+                                ((bi * f.dims[0] + 2 * x + (o & 1)) * f.dims[1] + 2 * y + ((o >> 1) & 1)) * f.dims[2]
+                                    + 2 * z
+                                    + (o >> 2)
+                            })
+                            .collect();
+                        let i = ((bi * c.dims[0] + x) * c.dims[1] + y) * c.dims[2] + z;
+                        assert_eq!(c.occ[i], children.iter().map(|&j| f.occ[j]).max().unwrap());
+                        let known: Vec<f32> = children.iter().filter(|&&j| f.occ[j] >= 0).map(|&j| f.sdf[j]).collect();
+                        if !known.is_empty() {
+                            let mean = known.iter().sum::<f32>() / known.len() as f32;
+                            assert!((c.sdf[i] - mean).abs() < 1e-5);
+                        }
+                        let wmax = children.iter().map(|&j| f.weight[j]).fold(0.0f32, f32::max);
+                        assert_eq!(c.weight[i], wmax);
+                    }
+                }
+            }
+        }
+    }
+    let surface = a.levels[0].occ.iter().filter(|&&o| o == 1).count();
+    let missing = a.levels[0].weight.iter().filter(|&&w| w > 1.0).count();
+    assert!(surface > 0 && missing > 0 && missing < surface, "surface {surface}, missing {missing}");
 }

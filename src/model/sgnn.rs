@@ -135,7 +135,28 @@ fn values(t: &Tensor<2>) -> Vec<f32> {
     t.clone().into_data().convert::<f32>().try_into_vec::<f32>().unwrap_or_default()
 }
 
+/// Counts the elements of parameters that require gradients (not batch-norm running statistics).
+struct TrainableCounter(usize);
+
+impl burn::module::ModuleVisitor for TrainableCounter {
+    fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
+        let t = param.val();
+        if t.is_require_grad() {
+            self.0 += t.dims().iter().product::<usize>();
+        }
+    }
+}
+
 impl Sgnn {
+    /// Trainable parameters (weights, biases, batch-norm scales and shifts; not the running
+    /// statistics, which [`Module::num_params`] also counts). Meaningful on an autodiff device,
+    /// where trainable tensors require gradients; the paper's default network has 643,735.
+    pub fn trainable_parameters(&self) -> usize {
+        let mut c = TrainableCounter(0);
+        self.visit(&mut c);
+        c.0
+    }
+
     /// Hierarchy levels.
     pub fn levels(&self) -> usize {
         self.levels

@@ -2,6 +2,7 @@
 
 mod checkpoint;
 mod loss;
+mod loss_plot;
 mod schedule;
 mod train_config;
 mod trainer;
@@ -9,6 +10,7 @@ mod training_data;
 
 pub use checkpoint::{CheckpointError, CheckpointState, latest_checkpoint, load_checkpoint, save_checkpoint};
 pub use loss::{Losses, bce_with_logits, log_transform, sgnn_losses};
+pub use loss_plot::{render_curves, write_curves};
 pub use schedule::ScheduleConfig;
 pub use train_config::TrainConfig;
 pub use trainer::{MetricsLine, TrainError, TrainOptions, TrainSummary, read_metrics, train};

@@ -17,7 +17,7 @@ use super::{
 };
 use crate::data::{Batch, CropSampler};
 use crate::model::Sgnn;
-use crate::train::TrainingData;
+use crate::train::{TrainingData, write_curves};
 
 /// Why training stopped.
 #[derive(Debug, thiserror::Error)]
@@ -158,7 +158,8 @@ pub fn train(
 
     let device = Device::flex().autodiff();
     let mut model = config.model.init(config.seed, &device);
-    let parameters = model.num_params();
+    let parameters = model.trainable_parameters();
+    log::info!("model: {parameters} trainable parameters");
     let mut optimizer: ModuleOptimizer = AdamConfig::new().with_epsilon(1e-8).init();
     let mut state = CheckpointState { step: 0, rng_state: config.seed ^ 0xC0_FFEE, train_seconds: 0.0 };
     if let Some(dir) = existing.filter(|_| options.resume) {
@@ -235,6 +236,9 @@ pub fn train(
         if state.step.is_multiple_of(config.checkpoint_every) || state.step == end {
             metrics.sync_data().map_err(io(&metrics_path))?;
             last_checkpoint = save_checkpoint(run, &model, &optimizer, &state, 2)?;
+            let curves = read_metrics(run);
+            write_curves(run, &curves, config.iterations, config.schedule.level_iterations, levels)
+                .map_err(io(&run.join("curves.png")))?;
         }
     }
     Ok(TrainSummary {
