@@ -8,8 +8,11 @@
 //!   frames and a target TSDF fused from all of them, on one grid; synthetic scenes; crops.
 //! * [`sparse`]: burn layers over the runtime's sparse kernels (a custom autodiff op).
 //! * [`model`]: the SG-NN network.
+//! * [`train`]: losses, progressive growing, the training loop, checkpoints.
+//! * [`export`]: bundles for the portable runtime.
 
 pub mod data;
+pub mod export;
 pub mod model;
 pub mod sparse;
 pub mod train;

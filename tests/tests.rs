@@ -1,5 +1,6 @@
 //! The toolchain's integration tests, one binary (the runtime's are in `runtime/tests`).
 
+mod conformance;
 mod data_real;
 mod sparse_layers;
 mod training;

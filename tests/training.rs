@@ -24,7 +24,7 @@ impl Drop for Scratch {
 }
 
 /// The demo room scanned with 24 frames, input = every other frame, at 6 cm.
-fn scene(dir: &std::path::Path) -> Arc<SceneGrid> {
+pub fn scene(dir: &std::path::Path) -> Arc<SceneGrid> {
     let scan = dir.join("scan");
     let (room, k) = (demo_room(), demo_camera());
     let mut w = ScanWriter::create(&scan, ScanLayout::Sgnn, k).expect("create scan");
@@ -41,7 +41,7 @@ fn scene(dir: &std::path::Path) -> Arc<SceneGrid> {
     Arc::new(SceneGrid::from_volumes("demo", &pair.input, &pair.target, None).expect("scene"))
 }
 
-fn tiny() -> TrainConfig {
+pub fn tiny() -> TrainConfig {
     TrainConfig {
         seed: 3,
         voxel_size: 0.06,

@@ -3,6 +3,8 @@
 //! The portable half of the SG-NN toolchain: everything that training and inference share,
 //! with no `burn` dependency.
 //!
+//! * [`bundle`]: trained-model bundles (layer plan, ONNX dense stage, sparse weights) and
+//!   their executor.
 //! * [`scan`]: RGB-D scan readers (this project's layout, 7-Scenes/3DMatch, TUM RGB-D, ScanNet),
 //!   depth images, frame subsets.
 //! * [`fusion`]: projective TSDF fusion into a sparse volume of hashed 8³ blocks, with the
@@ -18,6 +20,7 @@
 //! the optional up alignment; voxel `(i, j, k)` has its centre at `(i, j, k)·voxel_size`;
 //! distances inside volumes and files are in voxel units.
 
+pub mod bundle;
 pub mod fusion;
 pub mod geometry;
 pub mod mesh;

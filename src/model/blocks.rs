@@ -6,6 +6,9 @@ use burn::tensor::{Device, Tensor};
 use sgnn_runtime::SplitMix64;
 use sgnn_runtime::sparse::KernelMapCache;
 
+use sgnn_runtime::bundle::PlanOp;
+
+use crate::export::PlanBuilder;
 use crate::sparse::{BnRelu, SparseConv, SparseConvConfig, SparseTensor};
 
 /// `x + conv(bnr(conv(bnr(x))))` with submanifold 3³ convolutions.
@@ -29,6 +32,14 @@ impl ResBlock {
             bnr2: BnRelu::new(c, device),
             conv2: SparseConvConfig::submanifold(c, c).init(rng, device),
         }
+    }
+
+    /// Appends the block to a bundle plan (the second batch norm folds into the first conv).
+    pub fn export(&self, b: &mut PlanBuilder, x: &str, name: &str) -> String {
+        let a = b.affine(x, &self.bnr1, &format!("{name}.bnr1"));
+        let c = b.conv(&a, &self.conv1, Some(&self.bnr2), &format!("{name}.conv1"));
+        let e = b.conv(&c, &self.conv2, None, &format!("{name}.conv2"));
+        b.push(name, |output| PlanOp::Add { a: x.into(), b: e, output })
     }
 
     /// Applies the block.
@@ -68,6 +79,23 @@ impl Fcn {
     /// Applies the net.
     pub fn forward(&self, x: &SparseTensor, maps: &KernelMapCache) -> SparseTensor {
         self.scale(0, x, maps)
+    }
+
+    /// Appends the net to a bundle plan.
+    pub fn export(&self, b: &mut PlanBuilder, x: &str, name: &str) -> String {
+        self.export_scale(b, 0, x, name)
+    }
+
+    fn export_scale(&self, b: &mut PlanBuilder, d: usize, x: &str, name: &str) -> String {
+        let y = self.blocks[d].export(b, x, &format!("{name}.block{d}"));
+        if d + 1 == self.blocks.len() {
+            return y;
+        }
+        let z = b.affine(&y, &self.down_bnr[d], &format!("{name}.down_bnr{d}"));
+        let z = b.conv(&z, &self.down[d], None, &format!("{name}.down{d}"));
+        let inner = self.export_scale(b, d + 1, &z, name);
+        let up = b.push(&format!("{name}.unpool{d}"), |output| PlanOp::Unpool { input: inner, like: y.clone(), output });
+        b.push(&format!("{name}.cat{d}"), |output| PlanOp::Concat { inputs: vec![y, up], output })
     }
 
     fn scale(&self, d: usize, x: &SparseTensor, maps: &KernelMapCache) -> SparseTensor {

@@ -28,15 +28,19 @@ impl Default for DenseUnetConfig {
 /// Conv + batch norm (+ ReLU in the forward pass).
 #[derive(Module, Debug)]
 pub struct DenseLayer {
-    conv: Conv3d,
-    bn: BatchNorm,
+    /// The convolution.
+    pub conv: Conv3d,
+    /// Its batch norm.
+    pub bn: BatchNorm,
 }
 
 /// Transposed conv + batch norm (+ ReLU in the forward pass).
 #[derive(Module, Debug)]
 pub struct DenseUpLayer {
-    conv: ConvTranspose3d,
-    bn: BatchNorm,
+    /// The transposed convolution.
+    pub conv: ConvTranspose3d,
+    /// Its batch norm.
+    pub bn: BatchNorm,
 }
 
 /// The dense coarse U-Net.
@@ -51,14 +55,22 @@ pub struct DenseUpLayer {
 ///   occupancy logits and distances `[B, 1, X, Y, Z]`.
 #[derive(Module, Debug)]
 pub struct DenseUnet {
-    enc0: DenseLayer,
-    enc1: DenseLayer,
-    bottleneck: DenseLayer,
-    dec0: DenseUpLayer,
-    dec1: DenseUpLayer,
-    last: DenseLayer,
-    occ: Conv3d,
-    sdf: Conv3d,
+    /// Layer (see the struct docs).
+    pub enc0: DenseLayer,
+    /// Layer (see the struct docs).
+    pub enc1: DenseLayer,
+    /// Layer (see the struct docs).
+    pub bottleneck: DenseLayer,
+    /// Layer (see the struct docs).
+    pub dec0: DenseUpLayer,
+    /// Layer (see the struct docs).
+    pub dec1: DenseUpLayer,
+    /// Layer (see the struct docs).
+    pub last: DenseLayer,
+    /// Layer (see the struct docs).
+    pub occ: Conv3d,
+    /// Layer (see the struct docs).
+    pub sdf: Conv3d,
 }
 
 fn conv(c_in: usize, c_out: usize, k: usize, device: &Device) -> Conv3d {

@@ -7,6 +7,7 @@ use sgnn_runtime::SplitMix64;
 use sgnn_runtime::sparse::KernelMapCache;
 
 use super::ResBlock;
+use crate::export::PlanBuilder;
 use crate::sparse::{BnRelu, SparseConv, SparseConvConfig, SparseTensor};
 
 /// One scale of the encoder.
@@ -48,6 +49,21 @@ impl SparseEncoder {
             })
             .collect();
         SparseEncoder { scales }
+    }
+
+    /// Appends the encoder to a bundle plan; returns the skip registers and the coarse one.
+    pub fn export(&self, b: &mut PlanBuilder, x: &str) -> (Vec<String>, String) {
+        let mut x = x.to_string();
+        let mut skips = Vec::new();
+        for (i, s) in self.scales.iter().enumerate() {
+            let n = format!("encoder.{i}");
+            let a = b.conv(&x, &s.conv, None, &format!("{n}.conv"));
+            let r = s.res.export(b, &a, &format!("{n}.res"));
+            let skip = b.affine(&r, &s.bnr, &format!("{n}.bnr"));
+            x = b.conv(&skip, &s.down, Some(&s.down_bnr), &format!("{n}.down"));
+            skips.push(skip);
+        }
+        (skips, x)
     }
 
     /// The skips (finest first) and the coarse output.

@@ -8,6 +8,9 @@ use sgnn_runtime::SplitMix64;
 use sgnn_runtime::sparse::KernelMapCache;
 
 use super::Fcn;
+use sgnn_runtime::bundle::PlanOp;
+
+use crate::export::PlanBuilder;
 use crate::sparse::{BnRelu, SparseConv, SparseConvConfig, SparseTensor};
 
 /// One refinement level.
@@ -57,6 +60,22 @@ impl Refinement {
         }
     }
 
+    /// Appends the level to a bundle plan; returns the next level's features `[F, occ, sdf]`
+    /// on all children and the occupancy register.
+    pub fn export(&self, b: &mut PlanBuilder, x: &str, level: usize) -> (String, String) {
+        let n = format!("level{level}");
+        let a = b.conv(x, &self.conv_in, None, &format!("{n}.conv_in"));
+        let f = self.fcn.export(b, &a, &format!("{n}.fcn"));
+        let g = b.affine(&f, &self.bnr, &format!("{n}.bnr"));
+        let ch = b.push(&format!("{n}.expand"), |output| PlanOp::Expand { input: g, output });
+        let h = b.conv(&ch, &self.conv_up, Some(&self.bnr_up), &format!("{n}.conv_up"));
+        let occ = b.linear(&h, &self.occ, &format!("{n}.occ"));
+        let sdf = b.linear(&h, &self.sdf, &format!("{n}.sdf"));
+        b.mark(PlanOp::LevelOutput { level, occ: occ.clone(), sdf: sdf.clone() });
+        let cat = b.push(&format!("{n}.cat"), |output| PlanOp::Concat { inputs: vec![h, occ.clone(), sdf], output });
+        (cat, occ)
+    }
+
     /// Applies the level.
     ///
     /// # Errors
@@ -95,6 +114,15 @@ impl SurfacePrediction {
             bnr: BnRelu::new(c_mid, device),
             head: LinearConfig::new(c_mid, 1).init(device),
         }
+    }
+
+    /// Appends the stage to a bundle plan.
+    pub fn export(&self, b: &mut PlanBuilder, x: &str) {
+        let a = b.conv(x, &self.conv_in, None, "surface.conv_in");
+        let f = self.fcn.export(b, &a, "surface.fcn");
+        let g = b.affine(&f, &self.bnr, "surface.bnr");
+        let sdf = b.linear(&g, &self.head, "surface.head");
+        b.mark(PlanOp::SurfaceOutput { sdf });
     }
 
     /// The final distances at `x`'s sites.

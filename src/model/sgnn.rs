@@ -6,9 +6,11 @@ use std::sync::Arc;
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
 use sgnn_runtime::SplitMix64;
+use sgnn_runtime::bundle::{PlanOp, keep_rows};
 use sgnn_runtime::sparse::{Coord, CoordError, CoordSet, KernelMapCache};
 
 use super::{DenseOutput, DenseUnet, DenseUnetConfig, Refinement, SparseEncoder, SurfacePrediction};
+use crate::export::PlanBuilder;
 use crate::sparse::SparseTensor;
 
 /// The network's configuration. Defaults reproduce the paper's network (643,735 parameters in
@@ -162,15 +164,51 @@ impl Sgnn {
         self.levels
     }
 
-    /// The rows to keep: logit > 0, at most `max_sites` (highest logits), in row order.
+    /// The rows to keep: logit > 0, at most `max_sites` (highest logits), in row order (the
+    /// runtime's [`keep_rows`], shared with inference).
     pub fn keep(&self, logits: &[f32]) -> Vec<u32> {
-        let mut rows: Vec<u32> = (0..logits.len() as u32).filter(|&r| logits[r as usize] > 0.0).collect();
-        if rows.len() > self.max_sites {
-            rows.sort_by(|&a, &b| logits[b as usize].total_cmp(&logits[a as usize]).then(a.cmp(&b)));
-            rows.truncate(self.max_sites);
-            rows.sort_unstable();
+        keep_rows(logits, self.max_sites)
+    }
+
+    /// At most this many sites survive pruning per level.
+    pub fn max_sites(&self) -> usize {
+        self.max_sites
+    }
+
+    /// The dense stage (for the ONNX exporter).
+    pub fn dense_unet(&self) -> &DenseUnet {
+        &self.dense
+    }
+
+    /// Appends the whole network to a bundle plan.
+    pub fn export(&self, b: &mut PlanBuilder) {
+        let l = self.levels;
+        let scale = 1u32 << (l - 1);
+        b.stage("encoder");
+        let x = b.input();
+        let (skips, coarse) = self.encoder.export(b, &x);
+        b.stage("dense");
+        let grid = b.push("to_dense", |output| PlanOp::ToDense { input: coarse.clone(), output, stride: scale });
+        let outputs = b.dense_outputs();
+        b.mark(PlanOp::Dense { input: grid, outputs: outputs.clone() });
+        let sp = b.push("sparsify", |output| PlanOp::Sparsify {
+            logits: outputs[0].clone(),
+            inputs: outputs.to_vec(),
+            output,
+            stride: scale,
+        });
+        let mut x = b.push("skip.coarse", |output| PlanOp::Skip { input: sp, skip: coarse.clone(), output });
+        for (h, r) in self.refinements.iter().enumerate().map(|(i, r)| (i + 1, r)) {
+            b.stage(&format!("level{h}"));
+            let (cat, occ) = r.export(b, &x, h);
+            let kept = b.push(&format!("level{h}.prune"), |output| PlanOp::Prune { logits: occ, input: cat, output });
+            let skip = skips[l - 1 - h].clone();
+            x = b.push(&format!("level{h}.skip"), |output| PlanOp::Skip { input: kept, skip, output });
         }
-        rows
+        if let Some(s) = &self.surface {
+            b.stage("surface");
+            s.export(b, &x);
+        }
     }
 
     /// The forward pass over a batch of `batch` crops of `dims` voxels. `run[h]` says whether

@@ -80,6 +80,12 @@ impl SparseConv {
         if self.kind == 1 { SparseConvKind::Down } else { SparseConvKind::Submanifold }
     }
 
+    /// The weight's shape `[volume, c_in, c_out]` and values.
+    pub fn weight_values(&self) -> (Vec<usize>, Vec<f32>) {
+        let w = self.weight.val();
+        (w.dims().to_vec(), w.into_data().convert::<f32>().try_into_vec::<f32>().unwrap_or_default())
+    }
+
     /// Output channels.
     pub fn c_out(&self) -> usize {
         self.weight.dims()[2]

@@ -1,0 +1,16 @@
+//! Trained-model bundles: a manifest with the layer plan of the sparse hierarchy, the dense
+//! coarse stage as ONNX (run through tract), and the sparse weights in safetensors (batch norm
+//! folded, GEMM layout); and the executor that runs a plan on one scene.
+
+#[allow(clippy::module_inception)]
+mod bundle;
+mod dense_stage;
+mod executor;
+mod manifest;
+mod weights;
+
+pub use bundle::{Bundle, BundleError, validate_plan};
+pub use dense_stage::DenseStage;
+pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};
+pub use manifest::{BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, Manifest, PlanOp, fnv1a64_hex};
+pub use weights::Weights;
