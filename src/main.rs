@@ -50,6 +50,30 @@ enum Command {
         #[arg(long)]
         print_config: bool,
     },
+    /// Export a trained model as a bundle for `sgnn-infer complete`: manifest.json (format
+    /// version, voxel size, levels, widths, thresholds, checksums, the layer plan), dense.onnx
+    /// (the dense coarse U-Net, batch norm folded) and sparse.safetensors (GEMM-ready weights).
+    Export {
+        /// A run folder (its latest checkpoint) or a checkpoint folder (RUN/checkpoints/step-N).
+        checkpoint: PathBuf,
+        /// The bundle folder to write (replaced if present).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Complete a whole scene with a checkpoint through burn (the reference implementation):
+    /// writes the completed TSDF and, optionally, every level's output as golden JSON.
+    Predict {
+        /// A run folder or a checkpoint folder.
+        checkpoint: PathBuf,
+        /// The input TSDF (fused at the model's voxel size).
+        input: PathBuf,
+        /// The completed TSDF (.tsdf).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Write every level's sites and values as JSON (golden outputs for the runtime).
+        #[arg(long)]
+        golden: Option<PathBuf>,
+    },
     /// Re-render a run's curves.png (loss curves, validation IoU per level) from metrics.jsonl.
     Curves {
         /// The run folder.
@@ -147,6 +171,60 @@ fn merge(base: &mut serde_json::Value, patch: serde_json::Value) {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Export { checkpoint, output } => {
+            let t = std::time::Instant::now();
+            let (model, config, state, ckpt) = sgnn::export::load_trained(&checkpoint)?;
+            let mut source = std::collections::BTreeMap::new();
+            source.insert("checkpoint".to_string(), serde_json::json!(ckpt.display().to_string()));
+            source.insert("step".to_string(), serde_json::json!(state.step));
+            source.insert("train_seconds".to_string(), serde_json::json!(state.train_seconds));
+            source.insert("config".to_string(), serde_json::to_value(&config)?);
+            source.insert("generator".to_string(), serde_json::json!(concat!("sgnn ", env!("CARGO_PKG_VERSION"))));
+            let manifest = sgnn::export::export_bundle(&model, &config, source, &output)?;
+            let bytes: u64 = manifest.files.iter().map(|f| f.bytes).sum();
+            println!(
+                "exported {} (step {}, {} plan ops, {} files, {:.1} KiB) to {} in {:.2} s",
+                ckpt.display(),
+                state.step,
+                manifest.plan.len(),
+                manifest.files.len() + 1,
+                bytes as f64 / 1024.0,
+                output.display(),
+                t.elapsed().as_secs_f64()
+            );
+            Ok(())
+        }
+        Command::Predict { checkpoint, input, output, golden } => {
+            let (model, config, state, _) = sgnn::export::load_trained(&checkpoint)?;
+            let volume = sgnn::runtime::tsdf::read_tsdf(&input)?.volume;
+            let multiple = 4usize << (config.model.levels - 1);
+            let scene = sgnn::runtime::bundle::scene_input(&volume, config.voxel_size, 3.0, multiple)
+                .with_context(|| input.display().to_string())?;
+            let t = std::time::Instant::now();
+            let result = model.predict_scene(&scene)?;
+            let seconds = t.elapsed().as_secs_f64();
+            if let Some(p) = &golden {
+                let g = sgnn::runtime::bundle::Golden::of(&result, scene.dims, scene.origin);
+                sgnn::runtime::atomic_write_bytes(p, serde_json::to_string(&g)?.as_bytes())
+                    .with_context(|| p.display().to_string())?;
+            }
+            if let Some(p) = &output {
+                let v = sgnn::runtime::bundle::predicted_volume(&volume, 3.0, scene.origin, &result)?;
+                let src = serde_json::json!({ "input": input.display().to_string(), "checkpoint": checkpoint.display().to_string(), "step": state.step });
+                sgnn::runtime::tsdf::write_tsdf(p, &v, src)?;
+            }
+            let levels: Vec<String> = result.levels.iter().map(|l| format!("{}: {}", l.level, l.set.len())).collect();
+            println!(
+                "predicted {} ({} input sites, grid {:?}) with step {} in {seconds:.2} s; level candidates {}; {} final voxels",
+                input.display(),
+                scene.sites.len(),
+                scene.dims,
+                state.step,
+                levels.join(", "),
+                result.surface.as_ref().map_or(0, |(s, _)| s.len())
+            );
+            Ok(())
+        }
         Command::Curves { run } => {
             let path = run.join("config.json");
             let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;

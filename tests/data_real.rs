@@ -103,6 +103,10 @@ fn sgnn_data_generate_is_seeded_and_consistent() {
             near.len()
         );
     }
+    // A preview for the test scene only.
+    let png = std::fs::read(a.join("test/scene_0002/preview.png")).expect("test preview");
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(!a.join("train/scene_0000/preview.png").exists());
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(a.join("dataset.json")).expect("dataset.json")).expect("json");
     assert_eq!(summary["scenes"].as_array().map(Vec::len), Some(3));

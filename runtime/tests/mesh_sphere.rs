@@ -62,3 +62,24 @@ fn sphere_area_error_shrinks_with_resolution() {
     assert!(fine < coarse, "finer sampling must not be worse");
     assert!(fine < 0.01);
 }
+
+#[test]
+fn preview_renders_the_sphere_as_a_disk_of_the_right_size() {
+    use sgnn_runtime::mesh::{Frame, View, render};
+    let (mesh, _) = sphere_mesh(0.3, 0.02);
+    let frame = Frame::of(&[&mesh]).expect("bounds");
+    let (w, h) = (300, 200);
+    let img = render(&mesh, &frame, View::TopDown, w, h, [200, 200, 200]);
+    let covered = img.rgb.chunks_exact(3).filter(|p| p != &[255, 255, 255]).count() as f64;
+    // Orthographic top-down: the silhouette is the equator, scaled to 95 % of the short side.
+    let ext = (frame.hi[0] - frame.lo[0]).max(frame.hi[1] - frame.lo[1]) as f64;
+    let scale = 0.95 * (w as f64 / (frame.hi[0] - frame.lo[0]) as f64).min(h as f64 / (frame.hi[1] - frame.lo[1]) as f64);
+    let r_px = scale * ext / 2.0;
+    let expected = std::f64::consts::PI * r_px * r_px;
+    let err = (covered - expected) / expected;
+    assert!(err.abs() < 0.03, "covered {covered} px, disk of radius {r_px:.1} px = {expected:.0} px ({:+.1} %)", err * 100.0);
+    let oblique = render(&mesh, &frame, View::Oblique, w, h, [200, 200, 200]);
+    assert!(oblique.rgb.chunks_exact(3).filter(|p| p != &[255, 255, 255]).count() > 1000);
+    let png = img.to_png().expect("png");
+    assert_eq!(&png[1..4], b"PNG");
+}

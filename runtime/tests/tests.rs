@@ -9,6 +9,7 @@ mod support;
 mod cli;
 mod fusion_analytic;
 mod gltf_output;
+mod golden_bundle;
 mod ground_truth;
 mod kitchen;
 mod mesh_sphere;

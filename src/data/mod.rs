@@ -9,4 +9,4 @@ mod synthetic;
 pub use crop_sampler::{Batch, CropConfig, CropSampler, LevelTargets, MissingRule, Supervision};
 pub use scan_pair::{PairError, PairOptions, PairReport, ScanPair, make_scan_pair};
 pub use scene_grid::{SceneGrid, SceneGridError};
-pub use synthetic::{GenerateError, GenerateOptions, generate_dataset, split_of};
+pub use synthetic::{GenerateError, GenerateOptions, generate_dataset, split_of, write_preview};

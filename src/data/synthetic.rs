@@ -74,6 +74,18 @@ impl Default for GenerateOptions {
     }
 }
 
+/// Writes `path`: the surfaces of `volumes` side by side (top-down and oblique, shaded).
+pub fn write_preview(path: &Path, volumes: &[&sgnn_runtime::fusion::TsdfVolume]) -> Result<(), GenerateError> {
+    use sgnn_runtime::mesh::{View, marching_cubes, render_panels};
+    let meshes: Vec<_> = volumes.iter().filter_map(|v| marching_cubes(v).ok()).collect();
+    let refs: Vec<_> = meshes.iter().collect();
+    let tints = [[170, 190, 220], [170, 215, 170], [230, 175, 180], [225, 205, 160]];
+    let Some(img) = render_panels(&refs, &tints, &[View::TopDown, View::Oblique], (400, 300)) else { return Ok(()) };
+    let bytes =
+        img.to_png().map_err(|e| GenerateError::Io { path: path.into(), source: std::io::Error::other(e.to_string()) })?;
+    sgnn_runtime::atomic_write_bytes(path, &bytes).map_err(io(path))
+}
+
 /// The split of scene `i` of `n`.
 pub fn split_of(i: usize, n: usize) -> &'static str {
     let (val, test) = ((n / 10).max(usize::from(n >= 3)), (n / 10).max(usize::from(n >= 3)));
@@ -91,7 +103,8 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> GenerateError + '_ {
 }
 
 /// Generates the dataset into `out/<split>/scene_NNNN/` (`scene.json`, `scan/`, `gt.tsdf`,
-/// `target.tsdf`, `input.tsdf`) and `out/dataset.json`. `progress` advances per scene.
+/// `target.tsdf`, `input.tsdf`, and for test scenes `preview.png`: input, target and ground
+/// truth side by side) and `out/dataset.json`. `progress` advances per scene.
 pub fn generate_dataset(
     out: &Path,
     options: &GenerateOptions,
@@ -148,6 +161,9 @@ pub fn generate_dataset(
         write_tsdf(&dir.join("target.tsdf"), &target, source("target", t_rep.frames_used))?;
         write_tsdf(&dir.join("input.tsdf"), &input, source("input", i_rep.frames_used))?;
         write_tsdf(&dir.join("gt.tsdf"), &gt, source("ground truth", 0))?;
+        if split == "test" {
+            write_preview(&dir.join("preview.png"), &[&input, &target, &gt])?;
+        }
         scenes.push(serde_json::json!({
             "name": format!("scene_{i:04}"), "split": split, "seed": seed, "size_m": room.size,
             "furniture": room.furniture.len(), "frames": poses.len(),

@@ -98,7 +98,7 @@ pub fn export_bundle(
         encoder_widths: widths,
         refine_dim: config.model.refine_dim,
         occupancy_logit_threshold: 0.0,
-        max_sites: model.max_sites(),
+        max_sites: 0,
         input_feature: "one channel: the fused TSDF in voxel units at voxels with |tsdf| < truncation".into(),
         dense: DenseInterface {
             input: DENSE_INPUT.into(),

@@ -5,6 +5,7 @@ mod blocks;
 mod dense_unet;
 mod encoder;
 mod refinement;
+mod scene_prediction;
 mod sgnn;
 
 pub use blocks::{Fcn, ResBlock};

@@ -10,11 +10,11 @@ use crate::sparse::{
     ConvWeights, Coord, CoordError, CoordSet, KernelMapCache, Linear, RowMap, concat_skip, conv_forward, gather_rows,
 };
 
-/// The rows to keep: `logit > 0`, at most `max` (highest logits first, ties by row), returned
-/// in row order. The one pruning rule of training and inference.
+/// The rows to keep: `logit > 0`, at most `max` (highest logits first, ties by row; 0 = no
+/// limit), returned in row order. The one pruning rule of training and inference.
 pub fn keep_rows(logits: &[f32], max: usize) -> Vec<u32> {
     let mut rows: Vec<u32> = (0..logits.len() as u32).filter(|&r| logits[r as usize] > 0.0).collect();
-    if rows.len() > max {
+    if max > 0 && rows.len() > max {
         rows.sort_by(|&a, &b| logits[b as usize].total_cmp(&logits[a as usize]).then(a.cmp(&b)));
         rows.truncate(max);
         rows.sort_unstable();

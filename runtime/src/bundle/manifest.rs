@@ -217,7 +217,8 @@ pub struct Manifest {
     pub refine_dim: usize,
     /// Occupancy threshold on the logit (SG-NN: 0, i.e. probability 0.5).
     pub occupancy_logit_threshold: f32,
-    /// At most this many sites survive pruning per level.
+    /// At most this many sites survive pruning per level (0 = no limit; exported bundles have
+    /// none: the training cap is per crop batch, a whole scene is larger).
     pub max_sites: usize,
     /// What the network expects as input.
     pub input_feature: String,

@@ -4,13 +4,17 @@
 
 #[allow(clippy::module_inception)]
 mod bundle;
+mod completion;
 mod dense_stage;
 mod executor;
+mod golden;
 mod manifest;
 mod weights;
 
 pub use bundle::{Bundle, BundleError, validate_plan};
+pub use completion::{CompleteError, Completion, SceneInput, complete_volume, predicted_volume, scene_input};
 pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};
+pub use golden::{Golden, GoldenLevel};
 pub use manifest::{BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, Manifest, PlanOp, fnv1a64_hex};
 pub use weights::Weights;

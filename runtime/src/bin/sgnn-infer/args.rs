@@ -28,6 +28,60 @@ pub enum Command {
     Info(InfoArgs),
     /// Render the built-in demo room as a scan, fuse it and write a mesh.
     Demo(DemoArgs),
+    /// Complete a scan with a trained model: fuse (a scan folder) or read (.tsdf), run the
+    /// sparse generative network, and write the completed mesh.
+    Complete(CompleteArgs),
+    /// Render the surfaces of .tsdf files side by side (top-down and oblique, shaded) as a PNG.
+    Render(RenderArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// .tsdf files, one column each (in this order).
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output PNG.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Panel size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "480x360")]
+    pub size: String,
+}
+
+#[derive(Debug, Args)]
+pub struct CompleteArgs {
+    /// A scan folder (any layout `fuse` reads; fused at the model's voxel size) or a .tsdf file.
+    pub input: PathBuf,
+    /// The model bundle folder (manifest.json, dense.onnx, sparse.safetensors).
+    #[arg(short, long)]
+    pub model: PathBuf,
+    /// Output mesh: .glb (metres, +Y up) or .ply.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Also write the completed TSDF (.tsdf).
+    #[arg(long)]
+    pub save_tsdf: Option<PathBuf>,
+    /// Frames to fuse (scan folders only; see `fuse --help`).
+    #[arg(long, default_value = "all")]
+    pub frames: String,
+    /// Up direction for scan folders (see `fuse --help`).
+    #[arg(long)]
+    pub up: Option<String>,
+    /// Force a scan layout.
+    #[arg(long, value_enum)]
+    pub layout: Option<LayoutArg>,
+    /// Depth camera intrinsics (see `fuse --help`).
+    #[arg(long)]
+    pub intrinsics: Option<String>,
+    /// Raw depth units per metre.
+    #[arg(long)]
+    pub depth_scale: Option<f64>,
+    /// Vertex colours.
+    #[arg(long, value_enum, default_value_t = ColorArg::None)]
+    pub color: ColorArg,
+    /// Write a JSON summary here as well.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
 }
 
 /// Fusion parameters shared by `fuse` and `demo`.

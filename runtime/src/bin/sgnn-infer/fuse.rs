@@ -45,7 +45,7 @@ pub fn parse_up(up: Option<&str>) -> anyhow::Result<UpAlignment> {
 }
 
 /// `--intrinsics`: `fx,fy,cx,cy`, `fr1|fr2|fr3`, or a matrix file.
-fn parse_intrinsics(s: &str) -> anyhow::Result<[f64; 4]> {
+pub fn parse_intrinsics(s: &str) -> anyhow::Result<[f64; 4]> {
     let path = Path::new(s);
     if path.is_file() {
         return Ok(read_camera_matrix(path)?);
@@ -64,7 +64,7 @@ fn parse_intrinsics(s: &str) -> anyhow::Result<[f64; 4]> {
     }
 }
 
-fn layout(l: LayoutArg) -> ScanLayout {
+pub fn layout(l: LayoutArg) -> ScanLayout {
     match l {
         LayoutArg::Sgnn => ScanLayout::Sgnn,
         LayoutArg::SevenScenes => ScanLayout::SevenScenes,

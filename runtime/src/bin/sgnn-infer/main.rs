@@ -2,10 +2,12 @@
 //! inspect files, and run the built-in demo.
 
 mod args;
+mod complete;
 mod demo;
 mod fuse;
 mod info;
 mod mesh;
+mod render;
 mod report;
 
 use std::process::ExitCode;
@@ -34,5 +36,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Mesh(a) => mesh::run(a, cli.quiet),
         Command::Info(a) => info::run(a),
         Command::Demo(a) => demo::run(a, cli.quiet),
+        Command::Complete(a) => complete::run(a, cli.quiet),
+        Command::Render(a) => render::run(a, cli.quiet),
     }
 }

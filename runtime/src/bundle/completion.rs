@@ -1,0 +1,123 @@
+//! Scene completion of a whole fused volume with a bundle: input sites from the volume, the
+//! layer plan, and the predicted TSDF as a volume on the same grid.
+
+use super::{Bundle, ExecuteError, PlanResult};
+use crate::fusion::{BLOCK_VOXELS, TsdfVolume, voxel_of};
+use crate::sparse::Coord;
+
+/// Why completing a volume failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CompleteError {
+    /// The volume does not match the bundle.
+    #[error("{0}")]
+    Mismatch(String),
+    /// Running the plan failed.
+    #[error(transparent)]
+    Execute(#[from] ExecuteError),
+}
+
+/// A completed scene.
+#[derive(Clone, Debug)]
+pub struct Completion {
+    /// The predicted TSDF (voxel units, clamped to ±τ) at every voxel the network kept, on the
+    /// input's grid; every other voxel is unobserved.
+    pub volume: TsdfVolume,
+    /// Voxel index of local cell (0, 0, 0).
+    pub origin: [i32; 3],
+    /// The padded grid the network ran on.
+    pub dims: [usize; 3],
+    /// Input sites (voxels with `|tsdf| < τ`).
+    pub input_sites: usize,
+    /// The raw plan outputs (local coordinates).
+    pub result: PlanResult,
+}
+
+/// A whole scene prepared for the network: input sites in local coordinates on a padded grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneInput {
+    /// Voxel index of local cell (0, 0, 0).
+    pub origin: [i32; 3],
+    /// The padded grid (multiples of the network's size multiple).
+    pub dims: [usize; 3],
+    /// Sites (batch 0) with `|tsdf| < τ`, sorted by voxel.
+    pub sites: Vec<Coord>,
+    /// Their TSDF values, voxel units.
+    pub tsdf: Vec<f32>,
+}
+
+/// The network input of a whole volume fused at `voxel_size` with truncation `tau` voxels: every
+/// voxel with `|tsdf| < τ`, on the bounding box padded up to multiples of `multiple` voxels.
+pub fn scene_input(input: &TsdfVolume, voxel_size: f32, tau: f32, multiple: usize) -> Result<SceneInput, CompleteError> {
+    let vs = input.grid().voxel_size;
+    if (vs - voxel_size).abs() > 1e-6 * voxel_size.max(1e-6) {
+        return Err(CompleteError::Mismatch(format!(
+            "the volume has {vs} m voxels but the model was trained at {voxel_size} m; fuse the scan at --voxel-size {voxel_size}"
+        )));
+    }
+    if (input.truncation() - tau).abs() > 1e-6 {
+        return Err(CompleteError::Mismatch(format!(
+            "the volume's truncation is {} voxels, the model's {tau}",
+            input.truncation()
+        )));
+    }
+    let mut voxels = Vec::new();
+    for b in input.blocks() {
+        for i in 0..BLOCK_VOXELS {
+            if let Some((sdf, _)) = b.sample(i)
+                && sdf.abs() < tau
+            {
+                voxels.push((voxel_of(b.coord, i), sdf));
+            }
+        }
+    }
+    if voxels.is_empty() {
+        return Err(CompleteError::Mismatch("the volume has no voxel within the truncation band: nothing to complete".into()));
+    }
+    voxels.sort_by_key(|(v, _)| *v);
+    let mut lo = [i32::MAX; 3];
+    let mut hi = [i32::MIN; 3];
+    for (v, _) in &voxels {
+        for k in 0..3 {
+            lo[k] = lo[k].min(v[k]);
+            hi[k] = hi[k].max(v[k]);
+        }
+    }
+    let dims = [0, 1, 2].map(|k| ((hi[k] - lo[k] + 1) as usize).div_ceil(multiple) * multiple);
+    if dims.iter().any(|&d| d > crate::sparse::COORD_MAX as usize) {
+        return Err(CompleteError::Mismatch(format!("the scene spans {dims:?} voxels, more than the coordinate range")));
+    }
+    let sites: Vec<Coord> = voxels.iter().map(|(v, _)| Coord::new(0, v[0] - lo[0], v[1] - lo[1], v[2] - lo[2])).collect();
+    let tsdf: Vec<f32> = voxels.iter().map(|(_, s)| *s).collect();
+    Ok(SceneInput { origin: lo, dims, sites, tsdf })
+}
+
+/// Completes `input` (fused at the bundle's voxel size and truncation).
+pub fn complete_volume(bundle: &Bundle, input: &TsdfVolume) -> Result<Completion, CompleteError> {
+    let m = &bundle.manifest;
+    let tau = m.truncation_voxels;
+    let scene = scene_input(input, m.voxel_size_m, tau, bundle.size_multiple())?;
+    let (lo, dims) = (scene.origin, scene.dims);
+    let input_sites = scene.sites.len();
+    let result = bundle.execute(scene.sites, scene.tsdf, dims)?;
+    let volume = predicted_volume(input, tau, lo, &result)?;
+    Ok(Completion { volume, origin: lo, dims, input_sites, result })
+}
+
+/// The predicted TSDF as a volume on `input`'s grid: the final distances (or, without a surface
+/// stage, the last level's occupied sites and distances), clamped to ±τ.
+pub fn predicted_volume(input: &TsdfVolume, tau: f32, lo: [i32; 3], result: &PlanResult) -> Result<TsdfVolume, CompleteError> {
+    let mut volume = TsdfVolume::new(*input.grid(), tau);
+    let (set, sdf) = match (&result.surface, result.levels.last()) {
+        (Some((set, sdf)), _) => (set.clone(), sdf.clone()),
+        (None, Some(level)) => {
+            let rows = super::keep_rows(&level.occ, usize::MAX);
+            (std::sync::Arc::new(level.set.select(&rows)), rows.iter().map(|&r| level.sdf[r as usize]).collect())
+        }
+        (None, None) => (std::sync::Arc::new(crate::sparse::CoordSet::new(vec![], 1).map_err(ExecuteError::from)?), vec![]),
+    };
+    for (c, s) in set.coords().iter().zip(&sdf) {
+        let v = [c.x + lo[0], c.y + lo[1], c.z + lo[2]];
+        volume.set_fused(v, s.clamp(-tau, tau), 1.0).map_err(|e| CompleteError::Mismatch(e.to_string()))?;
+    }
+    Ok(volume)
+}
