@@ -2,7 +2,7 @@
 # Runs every test of the workspace — the README's test command, and what CI (.ci/run) calls.
 #
 # Installs what the tests need into ignored folders of the project (.tools/: the Khronos glTF
-# validator from npm), then checks that sgnn-runtime does not depend on burn, formatting, lints,
+# validator from npm; .venv-onnx/: onnxruntime and onnx from PyPI, for the ONNX cross-checks), then checks that sgnn-runtime does not depend on burn, formatting, lints,
 # docs, and runs the test suite. Set CARGO_TARGET_DIR to reuse a build directory.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,6 +16,15 @@ if ! grep -q "\"version\": \"$GLTF_VALIDATOR_VERSION\"" .tools/node_modules/gltf
   npm install --prefix .tools --no-save --no-audit --no-fund --loglevel=error "gltf-validator@$GLTF_VALIDATOR_VERSION"
 fi
 export SGNN_REQUIRE_VALIDATOR=1
+
+ONNXRUNTIME_VERSION=1.31.1
+step "tools: onnxruntime $ONNXRUNTIME_VERSION + onnx (PyPI, into .venv-onnx/)"
+if ! .venv-onnx/bin/python -c "import onnxruntime, onnx, sys; sys.exit(onnxruntime.__version__ != '$ONNXRUNTIME_VERSION')" 2>/dev/null; then
+  python3 -m venv .venv-onnx
+  .venv-onnx/bin/pip install -q --disable-pip-version-check "onnxruntime==$ONNXRUNTIME_VERSION" onnx
+fi
+ORT_DYLIB_PATH="$(.venv-onnx/bin/python -c 'import onnxruntime, glob, os; print(glob.glob(os.path.join(os.path.dirname(onnxruntime.__file__), "capi", "libonnxruntime.so.*"))[0])')"
+export ORT_DYLIB_PATH SGNN_ONNX_PYTHON="$PWD/.venv-onnx/bin/python" SGNN_REQUIRE_ONNX=1
 
 step "sgnn-runtime must not depend on burn"
 if cargo tree -p sgnn-runtime --edges normal,build --prefix none | grep -i burn; then

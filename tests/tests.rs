@@ -2,5 +2,6 @@
 
 mod conformance;
 mod data_real;
+mod onnx_runtimes;
 mod sparse_layers;
 mod training;
