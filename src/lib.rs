@@ -10,8 +10,10 @@
 //! * [`model`]: the SG-NN network.
 //! * [`train`]: losses, progressive growing, the training loop, checkpoints.
 //! * [`export`]: bundles for the portable runtime.
+//! * [`eval`]: the paper's metrics and surface metrics against ground truth.
 
 pub mod data;
+pub mod eval;
 pub mod export;
 pub mod model;
 pub mod sparse;

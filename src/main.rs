@@ -74,6 +74,30 @@ enum Command {
         #[arg(long)]
         golden: Option<PathBuf>,
     },
+    /// Evaluate a bundle on held-out scenes through the portable runtime: the paper's four ℓ1
+    /// metrics against the target scans, the same against the ground truth and surface metrics
+    /// (synthetic scenes); the input scan as a baseline. Writes scenes/*.json, summary.md,
+    /// summary.json and renders/*.png.
+    Eval {
+        /// The bundle folder.
+        #[arg(short, long)]
+        model: PathBuf,
+        /// A synthetic dataset (its `--split` scenes are evaluated).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// The split of `--data`.
+        #[arg(long, default_value = "test")]
+        split: String,
+        /// Real scan pairs (input.tsdf + target.tsdf, from `sgnn data real`); repeatable.
+        #[arg(long)]
+        real: Vec<PathBuf>,
+        /// Render this many scenes (input | prediction | target | GT).
+        #[arg(long, default_value_t = 4)]
+        renders: usize,
+        /// Output folder.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Re-render a run's curves.png (loss curves, validation IoU per level) from metrics.jsonl.
     Curves {
         /// The run folder.
@@ -223,6 +247,63 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 levels.join(", "),
                 result.surface.as_ref().map_or(0, |(s, _)| s.len())
             );
+            Ok(())
+        }
+        Command::Eval { model, data, split, real, renders, output } => {
+            let t0 = std::time::Instant::now();
+            let bundle = sgnn::runtime::bundle::Bundle::load(&model)?;
+            let mut dirs = Vec::new();
+            if let Some(d) = &data {
+                let split_dir = d.join(&split);
+                let mut v: Vec<PathBuf> = std::fs::read_dir(&split_dir)
+                    .with_context(|| split_dir.display().to_string())?
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| p.join("input.tsdf").is_file() && p.join("target.tsdf").is_file())
+                    .collect();
+                v.sort();
+                anyhow::ensure!(!v.is_empty(), "{}: no scenes (input.tsdf + target.tsdf)", split_dir.display());
+                dirs.extend(v);
+            }
+            dirs.extend(real.iter().cloned());
+            anyhow::ensure!(!dirs.is_empty(), "nothing to evaluate: give --data and/or --real");
+            for sub in ["scenes", "renders"] {
+                std::fs::create_dir_all(output.join(sub)).with_context(|| output.join(sub).display().to_string())?;
+            }
+            let bar = indicatif::ProgressBar::new(dirs.len() as u64).with_style(
+                indicatif::ProgressStyle::with_template("evaluating [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta} {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+            );
+            let mut results = Vec::new();
+            for (i, d) in dirs.iter().enumerate() {
+                let name = d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| format!("scene{i}"));
+                bar.set_message(name.clone());
+                let render = (i < renders).then(|| output.join("renders").join(format!("{name}.png")));
+                let r = sgnn::eval::evaluate_scene(&bundle, d, render.as_deref())?;
+                let p = output.join("scenes").join(format!("{name}.json"));
+                sgnn::runtime::atomic_write_bytes(&p, serde_json::to_string_pretty(&r)?.as_bytes())
+                    .with_context(|| p.display().to_string())?;
+                results.push(r);
+                bar.inc(1);
+            }
+            bar.finish_and_clear();
+            let seconds = t0.elapsed().as_secs_f64();
+            let mut md = format!(
+                "# Evaluation of {}\n\n{} scenes in {seconds:.1} s ({} threads). Protocol: `src/eval/distance_metrics.rs`.\n\n",
+                model.display(),
+                results.len(),
+                rayon::current_num_threads()
+            );
+            for kind in ["synthetic", "real"] {
+                md.push_str(&sgnn::eval::summary_table(&results, kind));
+            }
+            let p = output.join("summary.md");
+            sgnn::runtime::atomic_write_bytes(&p, md.as_bytes()).with_context(|| p.display().to_string())?;
+            let summary = serde_json::json!({ "model": model.display().to_string(), "seconds": seconds, "scenes": results });
+            let p = output.join("summary.json");
+            sgnn::runtime::atomic_write_bytes(&p, serde_json::to_string_pretty(&summary)?.as_bytes())
+                .with_context(|| p.display().to_string())?;
+            println!("{md}");
             Ok(())
         }
         Command::Curves { run } => {

@@ -2,6 +2,7 @@
 
 mod conformance;
 mod data_real;
+mod evaluation;
 mod onnx_runtimes;
 mod sparse_layers;
 mod training;

@@ -1,0 +1,188 @@
+//! `sgnn eval`: a bundle on held-out scenes through the portable runtime (what users run),
+//! against the target scans (the paper's protocol) and, for synthetic scenes, the complete
+//! ground truth; per-scene JSON, a summary table, and renders.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use sgnn_runtime::bundle::{Bundle, complete_volume};
+use sgnn_runtime::fusion::{BLOCK_SIZE, TsdfVolume};
+use sgnn_runtime::mesh::{View, marching_cubes, render_panels};
+use sgnn_runtime::tsdf::read_tsdf;
+
+use super::{DistanceMetrics, Reference, SurfaceMetrics, distance_metrics, surface_metrics};
+
+/// Why an evaluation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// File system.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A scene could not be read or completed.
+    #[error("{path}: {what}")]
+    Scene {
+        /// The scene folder.
+        path: PathBuf,
+        /// What went wrong.
+        what: String,
+    },
+}
+
+/// The results of one scene.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SceneEval {
+    /// Scene folder name.
+    pub scene: String,
+    /// `synthetic` (has ground truth) or `real`.
+    pub kind: String,
+    /// Input sites (|tsdf| < τ).
+    pub input_sites: usize,
+    /// Completion seconds (runtime, all stages).
+    pub seconds: f64,
+    /// ℓ1 against the target scan, per method.
+    pub vs_target: BTreeMap<String, DistanceMetrics>,
+    /// ℓ1 against the ground truth, per method (synthetic scenes).
+    pub vs_ground_truth: BTreeMap<String, DistanceMetrics>,
+    /// Surface metrics against the ground truth, per method (including the target scan).
+    pub surface: BTreeMap<String, SurfaceMetrics>,
+}
+
+fn target_box(target: &TsdfVolume) -> ([i32; 3], [i32; 3]) {
+    let mut lo = [i32::MAX; 3];
+    let mut hi = [i32::MIN; 3];
+    for b in target.blocks() {
+        for k in 0..3 {
+            lo[k] = lo[k].min(b.coord[k] * BLOCK_SIZE);
+            hi[k] = hi[k].max(b.coord[k] * BLOCK_SIZE + BLOCK_SIZE);
+        }
+    }
+    (lo, hi)
+}
+
+/// Evaluates `bundle` on the scene folder `dir` (`input.tsdf`, `target.tsdf`, optional
+/// `gt.tsdf`); writes a render to `render` if given.
+pub fn evaluate_scene(bundle: &Bundle, dir: &Path, render: Option<&Path>) -> Result<SceneEval, EvalError> {
+    let err = |what: String| EvalError::Scene { path: dir.into(), what };
+    let read = |name: &str| read_tsdf(&dir.join(name)).map(|f| f.volume).map_err(|e| err(e.to_string()));
+    let (input, target) = (read("input.tsdf")?, read("target.tsdf")?);
+    let gt = if dir.join("gt.tsdf").is_file() { Some(read("gt.tsdf")?) } else { None };
+    let tau = bundle.manifest.truncation_voxels;
+    let t = Instant::now();
+    let done = complete_volume(bundle, &input).map_err(|e| err(e.to_string()))?;
+    let seconds = t.elapsed().as_secs_f64();
+    let pred = &done.volume;
+    let (lo, hi) = target_box(&target);
+    let mut vs_target = BTreeMap::new();
+    let mut vs_gt = BTreeMap::new();
+    let methods: [(&str, &TsdfVolume); 2] = [("input", &input), ("sgnn", pred)];
+    for (name, v) in methods {
+        let f = |p: [i32; 3]| v.sdf(p);
+        vs_target.insert(name.to_string(), distance_metrics(Reference::Scan(&target), &input, &f, lo, hi, tau));
+        if let Some(g) = &gt {
+            vs_gt.insert(name.to_string(), distance_metrics(Reference::GroundTruth(g), &input, &f, lo, hi, tau));
+        }
+    }
+    let mesh = |v: &TsdfVolume| marching_cubes(v).map_err(|e| err(e.to_string()));
+    let (mi, mp, mt) = (mesh(&input)?, mesh(pred)?, mesh(&target)?);
+    let mut surface = BTreeMap::new();
+    let mg = gt.as_ref().map(mesh).transpose()?;
+    if let Some(mg) = &mg {
+        let vs = target.grid().voxel_size;
+        for (name, m) in [("input", &mi), ("target", &mt), ("sgnn", &mp)] {
+            if let Some(s) = surface_metrics(m, mg, vs) {
+                surface.insert(name.to_string(), s);
+            }
+        }
+    }
+    if let Some(path) = render {
+        let mut meshes = vec![&mi, &mp, &mt];
+        if let Some(g) = &mg {
+            meshes.push(g);
+        }
+        let tints = [[170, 190, 220], [225, 205, 160], [170, 215, 170], [230, 175, 180]];
+        if let Some(img) = render_panels(&meshes, &tints, &[View::TopDown, View::Oblique], (360, 270)) {
+            let bytes = img.to_png().map_err(|e| err(e.to_string()))?;
+            sgnn_runtime::atomic_write_bytes(path, &bytes).map_err(|source| EvalError::Io { path: path.into(), source })?;
+        }
+    }
+    Ok(SceneEval {
+        scene: dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        kind: if gt.is_some() { "synthetic".into() } else { "real".into() },
+        input_sites: done.input_sites,
+        seconds,
+        vs_target,
+        vs_ground_truth: vs_gt,
+        surface,
+    })
+}
+
+fn mean(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    let v: Vec<f64> = values.flatten().collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+fn cell(v: Option<f64>) -> String {
+    v.map_or("–".into(), |x| format!("{x:.3}"))
+}
+
+/// The summary tables (Markdown) over `scenes` of one kind.
+pub fn summary_table(scenes: &[SceneEval], kind: &str) -> String {
+    let scenes: Vec<&SceneEval> = scenes.iter().filter(|s| s.kind == kind).collect();
+    if scenes.is_empty() {
+        return String::new();
+    }
+    let mut out = format!("### {kind} scenes ({})\n\n", scenes.len());
+    let methods = |f: &dyn Fn(&SceneEval) -> Vec<String>| {
+        let mut m: Vec<String> = scenes.iter().flat_map(|s| f(s)).collect();
+        m.sort();
+        m.dedup();
+        m
+    };
+    let l1_table = |title: &str, get: &dyn Fn(&SceneEval) -> &BTreeMap<String, DistanceMetrics>| {
+        let ms = methods(&|s: &SceneEval| get(s).keys().cloned().collect());
+        if ms.is_empty() {
+            return String::new();
+        }
+        let mut t = format!(
+            "ℓ1 against the {title} (voxel units, truncation 3; lower is better)\n\n| method | entire | unobserved | near {title} | near predicted |\n|---|---|---|---|---|\n"
+        );
+        for m in ms {
+            let col = |f: &dyn Fn(&DistanceMetrics) -> Option<f64>| mean(scenes.iter().map(|s| get(s).get(&m).and_then(f)));
+            t.push_str(&format!(
+                "| {m} | {} | {} | {} | {} |\n",
+                cell(col(&|d| d.entire)),
+                cell(col(&|d| d.unobserved)),
+                cell(col(&|d| d.near_reference)),
+                cell(col(&|d| d.near_predicted))
+            ));
+        }
+        t.push('\n');
+        t
+    };
+    out.push_str(&l1_table("target", &|s| &s.vs_target));
+    out.push_str(&l1_table("ground truth", &|s| &s.vs_ground_truth));
+    let ms = methods(&|s: &SceneEval| s.surface.keys().cloned().collect());
+    if !ms.is_empty() {
+        out.push_str("Surfaces against the ground truth (voxel units; F-score and recall higher is better)\n\n| method | Chamfer-ℓ1 | accuracy | completeness | F@1 | F@2 | GT surface recovered (≤ 1 voxel) |\n|---|---|---|---|---|---|---|\n");
+        for m in ms {
+            let col = |f: &dyn Fn(&SurfaceMetrics) -> f64| mean(scenes.iter().map(|s| s.surface.get(&m).map(f)));
+            out.push_str(&format!(
+                "| {m} | {} | {} | {} | {} | {} | {} |\n",
+                cell(col(&|s| s.chamfer_l1)),
+                cell(col(&|s| s.accuracy)),
+                cell(col(&|s| s.completeness)),
+                cell(col(&|s| s.f_score_1)),
+                cell(col(&|s| s.f_score_2)),
+                cell(col(&|s| s.recall_1))
+            ));
+        }
+        out.push('\n');
+    }
+    out
+}

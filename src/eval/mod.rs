@@ -1,0 +1,10 @@
+//! Evaluation: the paper's ℓ1 metrics, surface metrics against ground truth, per-scene results
+//! and summary tables.
+
+mod distance_metrics;
+mod evaluation;
+mod surface_metrics;
+
+pub use distance_metrics::{DistanceMetrics, Reference, distance_metrics, unsigned_distance};
+pub use evaluation::{EvalError, SceneEval, evaluate_scene, summary_table};
+pub use surface_metrics::{MAX_DISTANCE_VOXELS, SurfaceMetrics, surface_metrics};

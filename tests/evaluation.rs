@@ -1,0 +1,120 @@
+//! The evaluation metrics against cases with known answers, and `sgnn eval` end to end through
+//! the real binary with the committed tiny bundle.
+
+use std::path::PathBuf;
+
+use sgnn::eval::{Reference, distance_metrics, surface_metrics};
+use sgnn::runtime::fusion::{TsdfVolume, VoxelGrid};
+use sgnn::runtime::geometry::UpAlignment;
+use sgnn::runtime::mesh::TriMesh;
+
+struct Scratch(PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A plane z = 4.3 voxels observed over 16×16×12 voxels (distances within the band, free above).
+fn plane_volume() -> TsdfVolume {
+    let mut v = TsdfVolume::new(VoxelGrid { voxel_size: 0.05, alignment: UpAlignment::NONE }, 3.0);
+    for x in 0..16 {
+        for y in 0..16 {
+            for z in 0..12 {
+                let d = z as f32 - 4.3;
+                if d.abs() < 3.0 {
+                    v.set_fused([x, y, z], d, 1.0).expect("in range");
+                }
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn distance_metrics_have_the_known_values() {
+    let target = plane_volume();
+    let empty = TsdfVolume::new(*target.grid(), 3.0);
+    let (lo, hi) = ([0, 0, 0], [16, 16, 12]);
+    // The target against itself: zero everywhere.
+    let same = |p: [i32; 3]| target.sdf(p);
+    let m = distance_metrics(Reference::Scan(&target), &empty, &same, lo, hi, 3.0);
+    assert_eq!((m.entire, m.near_reference), (Some(0.0), Some(0.0)));
+    // Known voxels: z in 2..=7 (sdf ≥ −1 … < 3: unobserved below −1). Predicting nothing (τ
+    // everywhere) costs 3 − |d| at each.
+    let nothing = |_: [i32; 3]| None;
+    let m = distance_metrics(Reference::Scan(&target), &empty, &nothing, lo, hi, 3.0);
+    let known: Vec<f64> = (0..12).map(|z| z as f64 - 4.3).filter(|d| *d >= -1.0 && d.abs() < 3.0).collect();
+    let expect = known.iter().map(|d| 3.0 - d.abs()).sum::<f64>() / known.len() as f64;
+    assert!((m.entire.expect("voxels") - expect).abs() < 1e-5, "{m:?} vs {expect}");
+    assert_eq!(m.voxels, known.len() * 256);
+    assert_eq!(m.unobserved, m.entire, "an empty input leaves everything unobserved");
+    assert_eq!(m.near_predicted, None, "nothing predicted near a surface");
+}
+
+fn grid_mesh(offset: f32) -> TriMesh {
+    // A 20×20 vertex grid at 0.05 m spacing in the plane z = offset.
+    let mut m = TriMesh::default();
+    for i in 0..20 {
+        for j in 0..20 {
+            m.positions.push([i as f32 * 0.05, j as f32 * 0.05, offset]);
+            m.normals.push([0.0, 0.0, 1.0]);
+        }
+    }
+    for i in 0..19u32 {
+        for j in 0..19u32 {
+            let a = i * 20 + j;
+            m.triangles.push([a, a + 20, a + 1]);
+        }
+    }
+    m
+}
+
+#[test]
+fn surface_metrics_have_the_known_values() {
+    let gt = grid_mesh(0.0);
+    let s = surface_metrics(&gt, &gt, 0.05).expect("non-empty");
+    assert_eq!((s.chamfer_l1, s.f_score_1, s.recall_1), (0.0, 1.0, 1.0));
+    // Shifted by half a voxel: every distance is 0.5 voxels.
+    let s = surface_metrics(&grid_mesh(0.025), &gt, 0.05).expect("non-empty");
+    assert!((s.accuracy - 0.5).abs() < 1e-5 && (s.completeness - 0.5).abs() < 1e-5, "{s:?}");
+    // Shifted by 1.5 voxels: outside F@1, inside F@2.
+    let s = surface_metrics(&grid_mesh(0.075), &gt, 0.05).expect("non-empty");
+    assert_eq!((s.f_score_1, s.f_score_2), (0.0, 1.0));
+    assert!(surface_metrics(&TriMesh::default(), &gt, 0.05).is_none());
+}
+
+#[test]
+fn sgnn_eval_writes_tables_and_renders() {
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-eval", std::process::id())));
+    let sgnn = env!("CARGO_BIN_EXE_sgnn");
+    let data = dir.0.join("data");
+    let o = std::process::Command::new(sgnn)
+        .args(["data", "generate", "--scenes", "3", "--seed", "2", "--frames", "16", "--voxel-size", "0.1", "-o"])
+        .arg(&data)
+        .output()
+        .expect("run sgnn");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bundle = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("runtime/tests/golden/tiny/bundle");
+    let out = dir.0.join("eval");
+    let o = std::process::Command::new(sgnn)
+        .arg("eval")
+        .arg("-m")
+        .arg(&bundle)
+        .arg("--data")
+        .arg(&data)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("summary.md")).expect("summary.md");
+    for needle in ["| input |", "| sgnn |", "| target |", "ground truth", "unobserved"] {
+        assert!(md.contains(needle), "summary.md lacks {needle:?}:\n{md}");
+    }
+    assert!(out.join("scenes/scene_0002.json").is_file());
+    assert!(out.join("renders/scene_0002.png").is_file());
+    let o = std::process::Command::new(sgnn).arg("eval").arg("-m").arg(&bundle).arg("-o").arg(&out).output().expect("run");
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nothing to evaluate"));
+}
