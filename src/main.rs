@@ -94,6 +94,12 @@ enum Command {
         /// Render this many scenes (input | prediction | target | GT).
         #[arg(long, default_value_t = 4)]
         renders: usize,
+        /// Add the Poisson baseline: a Python with open3d (runs scripts/poisson_baseline.py).
+        #[arg(long)]
+        poisson: Option<PathBuf>,
+        /// Octree depth of the Poisson baseline.
+        #[arg(long, default_value_t = 9)]
+        poisson_depth: u32,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -249,7 +255,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Eval { model, data, split, real, renders, output } => {
+        Command::Eval { model, data, split, real, renders, poisson, poisson_depth, output } => {
             let t0 = std::time::Instant::now();
             let bundle = sgnn::runtime::bundle::Bundle::load(&model)?;
             let mut dirs = Vec::new();
@@ -274,12 +280,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
                     .progress_chars("=> "),
             );
+            let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/poisson_baseline.py");
+            let baseline =
+                poisson.map(|python| sgnn::eval::PoissonBaseline { python, script: script.clone(), depth: poisson_depth });
             let mut results = Vec::new();
             for (i, d) in dirs.iter().enumerate() {
                 let name = d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| format!("scene{i}"));
                 bar.set_message(name.clone());
                 let render = (i < renders).then(|| output.join("renders").join(format!("{name}.png")));
-                let r = sgnn::eval::evaluate_scene(&bundle, d, render.as_deref())?;
+                let work = output.join("work");
+                let r =
+                    sgnn::eval::evaluate_scene(&bundle, d, render.as_deref(), baseline.as_ref().map(|b| (b, work.as_path())))?;
                 let p = output.join("scenes").join(format!("{name}.json"));
                 sgnn::runtime::atomic_write_bytes(&p, serde_json::to_string_pretty(&r)?.as_bytes())
                     .with_context(|| p.display().to_string())?;

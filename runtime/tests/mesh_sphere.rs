@@ -83,3 +83,26 @@ fn preview_renders_the_sphere_as_a_disk_of_the_right_size() {
     let png = img.to_png().expect("png");
     assert_eq!(&png[1..4], b"PNG");
 }
+
+#[test]
+fn mesh_to_tsdf_matches_the_analytic_sphere() {
+    use sgnn_runtime::fusion::VoxelGrid;
+    use sgnn_runtime::geometry::UpAlignment;
+    use sgnn_runtime::mesh::mesh_to_tsdf;
+    let radius = 0.3;
+    let (mesh, centre) = sphere_mesh(radius, 0.02);
+    let grid = VoxelGrid { voxel_size: 0.02, alignment: UpAlignment::NONE };
+    let tsdf = mesh_to_tsdf(&mesh, grid, 3.0);
+    let (mut worst, mut n) = (0.0f64, 0usize);
+    for v in tsdf.observed_voxels() {
+        let s = tsdf.sdf(v).expect("fused") as f64;
+        let p = Vec3::new(v[0] as f64 * 0.02, v[1] as f64 * 0.02, v[2] as f64 * 0.02);
+        let exact = ((p - centre).norm() - radius) / 0.02;
+        if exact.abs() < 2.5 {
+            worst = worst.max((s - exact).abs());
+            n += 1;
+        }
+    }
+    // The mesh is within ≈ 0.1 voxel of the sphere; its exact distance field is as close.
+    assert!(n > 10_000 && worst < 0.15, "{n} voxels, max |Δ| {worst} voxels");
+}

@@ -11,7 +11,7 @@ use sgnn_runtime::fusion::{BLOCK_SIZE, TsdfVolume};
 use sgnn_runtime::mesh::{View, marching_cubes, render_panels};
 use sgnn_runtime::tsdf::read_tsdf;
 
-use super::{DistanceMetrics, Reference, SurfaceMetrics, distance_metrics, surface_metrics};
+use super::{DistanceMetrics, PoissonBaseline, Reference, SurfaceMetrics, distance_metrics, surface_metrics};
 
 /// Why an evaluation failed.
 #[derive(Debug, thiserror::Error)]
@@ -67,7 +67,12 @@ fn target_box(target: &TsdfVolume) -> ([i32; 3], [i32; 3]) {
 
 /// Evaluates `bundle` on the scene folder `dir` (`input.tsdf`, `target.tsdf`, optional
 /// `gt.tsdf`); writes a render to `render` if given.
-pub fn evaluate_scene(bundle: &Bundle, dir: &Path, render: Option<&Path>) -> Result<SceneEval, EvalError> {
+pub fn evaluate_scene(
+    bundle: &Bundle,
+    dir: &Path,
+    render: Option<&Path>,
+    poisson: Option<(&PoissonBaseline, &Path)>,
+) -> Result<SceneEval, EvalError> {
     let err = |what: String| EvalError::Scene { path: dir.into(), what };
     let read = |name: &str| read_tsdf(&dir.join(name)).map(|f| f.volume).map_err(|e| err(e.to_string()));
     let (input, target) = (read("input.tsdf")?, read("target.tsdf")?);
@@ -80,7 +85,16 @@ pub fn evaluate_scene(bundle: &Bundle, dir: &Path, render: Option<&Path>) -> Res
     let (lo, hi) = target_box(&target);
     let mut vs_target = BTreeMap::new();
     let mut vs_gt = BTreeMap::new();
-    let methods: [(&str, &TsdfVolume); 2] = [("input", &input), ("sgnn", pred)];
+    let mesh = |v: &TsdfVolume| marching_cubes(v).map_err(|e| err(e.to_string()));
+    let (mi, mp, mt) = (mesh(&input)?, mesh(pred)?, mesh(&target)?);
+    let baseline = match poisson {
+        Some((p, work)) => Some(p.run(&mi, *input.grid(), tau, lo, hi, work).map_err(err)?),
+        None => None,
+    };
+    let mut methods: Vec<(&str, &TsdfVolume)> = vec![("input", &input), ("sgnn", pred)];
+    if let Some((_, v)) = &baseline {
+        methods.push(("poisson", v));
+    }
     for (name, v) in methods {
         let f = |p: [i32; 3]| v.sdf(p);
         vs_target.insert(name.to_string(), distance_metrics(Reference::Scan(&target), &input, &f, lo, hi, tau));
@@ -88,13 +102,15 @@ pub fn evaluate_scene(bundle: &Bundle, dir: &Path, render: Option<&Path>) -> Res
             vs_gt.insert(name.to_string(), distance_metrics(Reference::GroundTruth(g), &input, &f, lo, hi, tau));
         }
     }
-    let mesh = |v: &TsdfVolume| marching_cubes(v).map_err(|e| err(e.to_string()));
-    let (mi, mp, mt) = (mesh(&input)?, mesh(pred)?, mesh(&target)?);
     let mut surface = BTreeMap::new();
     let mg = gt.as_ref().map(mesh).transpose()?;
     if let Some(mg) = &mg {
         let vs = target.grid().voxel_size;
-        for (name, m) in [("input", &mi), ("target", &mt), ("sgnn", &mp)] {
+        let mut meshes = vec![("input", &mi), ("target", &mt), ("sgnn", &mp)];
+        if let Some((m, _)) = &baseline {
+            meshes.push(("poisson", m));
+        }
+        for (name, m) in meshes {
             if let Some(s) = surface_metrics(m, mg, vs) {
                 surface.insert(name.to_string(), s);
             }

@@ -3,12 +3,14 @@
 mod glb;
 mod marching_cubes;
 mod mc_tables;
+mod mesh_sdf;
 mod ply;
 mod render;
 mod tri_mesh;
 
 pub use glb::{MeshWriteError, encode_glb, write_glb, z_up_to_gltf};
 pub use marching_cubes::{MeshRangeError, TRUNCATION_MARGIN, marching_cubes};
+pub use mesh_sdf::{closest_point_on_triangle, mesh_to_tsdf};
 pub use ply::{encode_ply, write_ply};
 pub use render::{Frame, Image, View, render, render_panels};
 pub use tri_mesh::{EdgeReport, TriMesh};
