@@ -56,6 +56,31 @@ fn sgnn_infer_complete_writes_a_valid_mesh_and_is_deterministic() {
         glbs.push(std::fs::read(&out).expect("glb"));
     }
     assert_eq!(glbs[0], glbs[1], "the GLB must not depend on the thread count");
+    // Per-vertex confidence and observed flag, validator-clean.
+    let out = scratch.path("attr.glb");
+    let o = run_infer(&[
+        "complete",
+        input.to_str().unwrap(),
+        "-m",
+        bundle.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--attributes",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_valid_gltf(&out);
+    let doc = gltf::Gltf::from_slice(&std::fs::read(&out).expect("glb")).expect("read back");
+    let prim = doc.meshes().next().expect("mesh").primitives().next().expect("primitive");
+    let n = prim.get(&gltf::Semantic::Positions).expect("POSITION").count();
+    let mut found = 0;
+    for (sem, acc) in prim.attributes() {
+        if let gltf::Semantic::Extras(name) = sem {
+            assert!(name == "CONFIDENCE" || name == "OBSERVED", "{name}");
+            assert_eq!(acc.count(), n);
+            found += 1;
+        }
+    }
+    assert_eq!(found, 2, "both custom attributes");
     // Bad input: a bundle folder without a manifest, a wrong voxel size.
     let o = run_infer(&[
         "complete",

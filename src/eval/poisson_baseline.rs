@@ -42,7 +42,7 @@ fn parse_mesh(bytes: &[u8]) -> Result<TriMesh, String> {
     if let Some(t) = triangles.iter().find(|t| t.iter().any(|&i| i as usize >= nv)) {
         return Err(format!("triangle {t:?} indexes past {nv} vertices"));
     }
-    Ok(TriMesh { normals: vec![[0.0; 3]; positions.len()], positions, colors: None, triangles })
+    Ok(TriMesh { normals: vec![[0.0; 3]; positions.len()], positions, colors: None, triangles, scalars: Vec::new() })
 }
 
 /// Keeps the triangles with every vertex inside `[lo, hi]` (metres).

@@ -121,3 +121,34 @@ pub fn predicted_volume(input: &TsdfVolume, tau: f32, lo: [i32; 3], result: &Pla
     }
     Ok(volume)
 }
+
+/// Adds per-vertex `CONFIDENCE` (the occupancy probability, sigmoid of the finest level's logit,
+/// at the vertex's nearest predicted voxel) and `OBSERVED` (1 where the input observed the
+/// vertex's voxel, 0 where the geometry was completed) to a mesh of `done.volume`.
+pub fn annotate_mesh(mesh: &mut crate::mesh::TriMesh, done: &Completion, input: &TsdfVolume) {
+    let lo = done.origin;
+    let mut prob: rustc_hash::FxHashMap<[i32; 3], f32> = rustc_hash::FxHashMap::default();
+    if let Some(level) = done.result.levels.last() {
+        for (c, &l) in level.set.coords().iter().zip(&level.occ) {
+            prob.insert([c.x + lo[0], c.y + lo[1], c.z + lo[2]], 1.0 / (1.0 + (-l).exp()));
+        }
+    }
+    let vs = input.grid().voxel_size;
+    let mut confidence = Vec::with_capacity(mesh.positions.len());
+    let mut observed = Vec::with_capacity(mesh.positions.len());
+    for p in &mesh.positions {
+        let q = p.map(|v| v / vs);
+        let nearest = q.map(|v| v.round() as i32);
+        let c = prob.get(&nearest).copied().unwrap_or_else(|| {
+            let f = q.map(|v| v.floor() as i32);
+            (0..8)
+                .filter_map(|o| prob.get(&[f[0] + (o & 1), f[1] + ((o >> 1) & 1), f[2] + (o >> 2)]).copied())
+                .fold(0.0, f32::max)
+        });
+        confidence.push(c);
+        let seen = input.get(nearest).known_state() != crate::fusion::KnownState::Unobserved;
+        observed.push(if seen { 1.0 } else { 0.0 });
+    }
+    mesh.scalars.push(("CONFIDENCE".into(), confidence));
+    mesh.scalars.push(("OBSERVED".into(), observed));
+}

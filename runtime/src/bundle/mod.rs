@@ -12,7 +12,7 @@ mod manifest;
 mod weights;
 
 pub use bundle::{Bundle, BundleError, validate_plan};
-pub use completion::{CompleteError, Completion, SceneInput, complete_volume, predicted_volume, scene_input};
+pub use completion::{CompleteError, Completion, SceneInput, annotate_mesh, complete_volume, predicted_volume, scene_input};
 pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};
 pub use golden::{Golden, GoldenLevel};

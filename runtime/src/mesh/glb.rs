@@ -44,7 +44,8 @@ fn pad4(buf: &mut Vec<u8>) {
 }
 
 /// Encodes `mesh` (z-up metres) as a GLB in memory: one mesh, node and scene; POSITION with
-/// min/max, NORMAL, optional COLOR_0 (normalised u8 RGBA), u32 indices.
+/// min/max, NORMAL, optional COLOR_0 (normalised u8 RGBA), optional custom `_NAME` f32
+/// scalars, u32 indices.
 pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
     if mesh.positions.len() > u32::MAX as usize - 1 {
         return Err(format!("{} vertices exceed the u32 index range", mesh.positions.len()));
@@ -116,6 +117,15 @@ pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
         let cv = view(&mut root, &mut bin, &bytes, Some(4), Target::ArrayBuffer);
         let ca = root.push(accessor(cv, colors.len(), Type::Vec4, ComponentType::U8, true, None, None));
         attributes.insert(Checked::Valid(json::mesh::Semantic::Colors(0)), ca);
+    }
+    for (name, values) in &mesh.scalars {
+        if values.len() != mesh.positions.len() {
+            return Err(format!("attribute {name}: {} values for {} vertices", values.len(), mesh.positions.len()));
+        }
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let sv = view(&mut root, &mut bin, &bytes, None, Target::ArrayBuffer);
+        let sa = root.push(accessor(sv, values.len(), Type::Scalar, ComponentType::F32, false, None, None));
+        attributes.insert(Checked::Valid(json::mesh::Semantic::Extras(name.clone())), sa);
     }
     let idx: Vec<u8> = mesh.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
     let iv = view(&mut root, &mut bin, &idx, None, Target::ElementArrayBuffer);

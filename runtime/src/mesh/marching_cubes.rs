@@ -162,7 +162,7 @@ pub fn marching_cubes(volume: &TsdfVolume) -> Result<TriMesh, MeshRangeError> {
         })
         .collect();
 
-    let mut mesh = TriMesh { positions, normals: Vec::new(), colors: None, triangles };
+    let mut mesh = TriMesh { positions, normals: Vec::new(), colors: None, triangles, scalars: Vec::new() };
     mesh.normals = vertex_normals(&mesh, &directions);
     Ok(mesh)
 }

@@ -16,6 +16,9 @@ pub struct TriMesh {
     pub colors: Option<Vec<[u8; 4]>>,
     /// Triangles as vertex indices.
     pub triangles: Vec<[u32; 3]>,
+    /// Custom per-vertex scalars (written to glTF as `_NAME` float attributes), e.g.
+    /// `CONFIDENCE` and `OBSERVED` from completion.
+    pub scalars: Vec<(String, Vec<f32>)>,
 }
 
 fn sub(a: [f32; 3], b: [f32; 3]) -> [f64; 3] {

@@ -61,6 +61,10 @@ pub struct CompleteArgs {
     /// Also write the completed TSDF (.tsdf).
     #[arg(long)]
     pub save_tsdf: Option<PathBuf>,
+    /// Add per-vertex glTF attributes `_CONFIDENCE` (occupancy probability) and `_OBSERVED`
+    /// (1 = seen in the input, 0 = completed).
+    #[arg(long)]
+    pub attributes: bool,
     /// Frames to fuse (scan folders only; see `fuse --help`).
     #[arg(long, default_value = "all")]
     pub frames: String,

@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use serde_json::json;
-use sgnn_runtime::bundle::{Bundle, complete_volume};
+use sgnn_runtime::bundle::{Bundle, annotate_mesh, complete_volume};
 use sgnn_runtime::fusion::{FusionParams, fuse_scan};
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
 use sgnn_runtime::tsdf::{read_tsdf, write_tsdf};
@@ -50,7 +50,10 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let seconds_complete = t.elapsed().as_secs_f64();
     spin.set_message("marching cubes");
     let t = Instant::now();
-    let mesh = extract(&done.volume, a.color)?;
+    let mut mesh = extract(&done.volume, a.color)?;
+    if a.attributes {
+        annotate_mesh(&mut mesh, &done, &input);
+    }
     let seconds_mesh = t.elapsed().as_secs_f64();
     spin.set_message("writing");
     write_mesh(&a.output, &ext, &mesh)?;
