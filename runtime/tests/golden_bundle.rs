@@ -106,3 +106,58 @@ fn sgnn_infer_complete_writes_a_valid_mesh_and_is_deterministic() {
     assert!(!o.status.success() && stderr(&o).contains("voxel"), "{}", stderr(&o));
     assert!(!scratch.path("y.glb").exists());
 }
+
+#[test]
+fn chunked_completion_tiles_without_seams_and_agrees_inside_cores() {
+    use sgnn_runtime::bundle::{chunk_layout, complete_volume, complete_volume_chunked};
+    let dir = golden_dir();
+    let bundle = Bundle::load(&dir.join("bundle")).expect("golden bundle");
+    let volume = read_tsdf(&dir.join("input.tsdf")).expect("input").volume;
+    let whole = complete_volume(&bundle, &volume).expect("whole");
+    let m = bundle.size_multiple();
+    assert!(chunk_layout(m * 2, m).is_err() && chunk_layout(m * 3 + 1, m).is_err());
+    let chunk = 3 * m;
+    let (margin, core) = chunk_layout(chunk, m).expect("layout");
+    let parts = complete_volume_chunked(&bundle, &volume, chunk).expect("chunked");
+    assert_eq!((parts.origin, parts.dims), (whole.origin, whole.dims));
+    // No duplicate sites anywhere (a CoordSet rejects duplicates), every level present.
+    assert_eq!(parts.result.levels.len(), whole.result.levels.len());
+    let a: std::collections::HashMap<[i32; 3], f32> =
+        whole.volume.observed_voxels().into_iter().map(|v| (v, whole.volume.sdf(v).unwrap_or(0.0))).collect();
+    let b: std::collections::HashMap<[i32; 3], f32> =
+        parts.volume.observed_voxels().into_iter().map(|v| (v, parts.volume.sdf(v).unwrap_or(0.0))).collect();
+    let union: std::collections::HashSet<_> = a.keys().chain(b.keys()).copied().collect();
+    let both: Vec<_> = a.keys().filter(|k| b.contains_key(*k)).copied().collect();
+    let iou = both.len() as f64 / union.len().max(1) as f64;
+    let mean_diff = both.iter().map(|k| (a[k] - b[k]).abs() as f64).sum::<f64>() / both.len().max(1) as f64;
+    eprintln!(
+        "chunk {chunk} (margin {margin}, core {core}): {} vs {} voxels, IoU {iou:.3}, mean |Δ| {mean_diff:.3} voxels on {} shared",
+        a.len(),
+        b.len(),
+        both.len()
+    );
+    assert!(!b.is_empty());
+    // Agreement by distance from the nearest core border (scene-local coordinates).
+    let border = |v: &[i32; 3]| {
+        (0..3)
+            .map(|k| {
+                let l = (v[k] - whole.origin[k]).rem_euclid(core as i32);
+                l.min(core as i32 - 1 - l)
+            })
+            .min()
+            .unwrap_or(0)
+    };
+    for d in [0, 2, 4, 6] {
+        let u: Vec<_> = union.iter().filter(|v| border(v) >= d).collect();
+        let s: Vec<_> = both.iter().filter(|v| border(v) >= d).collect();
+        let md = s.iter().map(|k| (a[*k] - b[*k]).abs() as f64).sum::<f64>() / s.len().max(1) as f64;
+        let iou = s.len() as f64 / u.len().max(1) as f64;
+        eprintln!("  ≥ {d} voxels from core borders: IoU {iou:.4}, mean |Δ| {md:.4} ({} voxels)", u.len());
+        // The stated tolerance: the same voxels (IoU ≥ 0.99) everywhere, and away from core
+        // borders (≥ 4 voxels) distances within 0.005 voxels on average.
+        assert!(iou >= 0.99, "IoU {iou} at ≥ {d} voxels from core borders");
+        if d >= 4 {
+            assert!(md <= 0.005, "mean |Δ| {md} at ≥ {d} voxels from core borders");
+        }
+    }
+}

@@ -74,7 +74,7 @@ pub struct PlanResult {
     pub stages: Vec<(String, f64)>,
 }
 
-enum Reg {
+pub(super) enum Reg {
     Sparse { set: Arc<CoordSet>, c: usize, data: Vec<f32> },
     Dense { c: usize, data: Vec<f32> },
 }
@@ -83,7 +83,16 @@ impl Bundle {
     /// Runs the plan on input sites (local voxel coordinates in `[0, dims)`, batch 0) with their
     /// TSDF values; `dims` must be multiples of [`Bundle::size_multiple`].
     pub fn execute(&self, sites: Vec<Coord>, tsdf: Vec<f32>, dims: [usize; 3]) -> Result<PlanResult, ExecuteError> {
-        let m = &self.manifest;
+        self.check_input(&sites, &tsdf, dims)?;
+        let maps = KernelMapCache::new();
+        let mut regs: HashMap<&str, Reg> = HashMap::new();
+        let mut out = PlanResult::default();
+        let mut input = Some((sites, tsdf));
+        self.run_ops(&self.manifest.plan, 0, &mut regs, &mut input, dims, &mut out, &maps)?;
+        Ok(out)
+    }
+
+    fn check_input(&self, sites: &[Coord], tsdf: &[f32], dims: [usize; 3]) -> Result<(), ExecuteError> {
         let multiple = self.size_multiple();
         if dims.iter().any(|&d| d == 0 || d % multiple != 0) {
             return Err(ExecuteError::Input(format!("grid {dims:?} is not a multiple of {multiple} voxels")));
@@ -91,17 +100,30 @@ impl Bundle {
         if sites.len() != tsdf.len() {
             return Err(ExecuteError::Input(format!("{} sites but {} values", sites.len(), tsdf.len())));
         }
-        let maps = KernelMapCache::new();
-        let mut regs: HashMap<&str, Reg> = HashMap::new();
-        let mut out = PlanResult::default();
+        Ok(())
+    }
+
+    /// Runs `ops` (plan indices from `offset`) over `regs`; returns true if the hierarchy stopped
+    /// early because a level kept no site.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn run_ops<'a>(
+        &'a self,
+        ops: &'a [PlanOp],
+        offset: usize,
+        regs: &mut HashMap<&'a str, Reg>,
+        input: &mut Option<(Vec<Coord>, Vec<f32>)>,
+        dims: [usize; 3],
+        out: &mut PlanResult,
+        maps: &KernelMapCache,
+    ) -> Result<bool, ExecuteError> {
+        let m = &self.manifest;
         let mut stage: Option<(String, Instant)> = None;
-        let mut input = Some((sites, tsdf));
         let close = |stage: &mut Option<(String, Instant)>, out: &mut PlanResult| {
             if let Some((name, t)) = stage.take() {
                 out.stages.push((name, t.elapsed().as_secs_f64()));
             }
         };
-        for (i, op) in m.plan.iter().enumerate() {
+        for (i, op) in ops.iter().enumerate().map(|(i, op)| (i + offset, op)) {
             let err = |what: String| ExecuteError::Plan { op: i, what };
             let sparse = |regs: &HashMap<&str, Reg>, name: &str| match regs.get(name) {
                 Some(Reg::Sparse { set, c, data }) => Ok((set.clone(), *c, data.clone())),
@@ -111,7 +133,7 @@ impl Bundle {
                 |name: &str| self.weights.get(name).map(|(_, d)| d.to_vec()).ok_or_else(|| err(format!("no tensor {name:?}")));
             let (name, reg) = match op {
                 PlanOp::Stage { name } => {
-                    close(&mut stage, &mut out);
+                    close(&mut stage, out);
                     stage = Some((name.clone(), Instant::now()));
                     continue;
                 }
@@ -265,7 +287,8 @@ impl Bundle {
                     let empty = set.is_empty();
                     regs.insert(output, Reg::Sparse { set, c, data });
                     if empty {
-                        break;
+                        close(&mut stage, out);
+                        return Ok(true);
                     }
                     continue;
                 }
@@ -281,7 +304,8 @@ impl Bundle {
                     let empty = set.is_empty();
                     regs.insert(output, Reg::Sparse { set, c, data });
                     if empty {
-                        break;
+                        close(&mut stage, out);
+                        return Ok(true);
                     }
                     continue;
                 }
@@ -305,8 +329,8 @@ impl Bundle {
             };
             regs.insert(name, reg);
         }
-        close(&mut stage, &mut out);
-        Ok(out)
+        close(&mut stage, out);
+        Ok(false)
     }
 
     /// Every grid size must be a multiple of this: the dense stage's multiple at the coarsest

@@ -4,6 +4,7 @@
 
 #[allow(clippy::module_inception)]
 mod bundle;
+mod chunked;
 mod completion;
 mod dense_stage;
 mod executor;
@@ -12,6 +13,7 @@ mod manifest;
 mod weights;
 
 pub use bundle::{Bundle, BundleError, validate_plan};
+pub use chunked::{chunk_layout, complete_volume_chunked};
 pub use completion::{CompleteError, Completion, SceneInput, annotate_mesh, complete_volume, predicted_volume, scene_input};
 pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};

@@ -61,6 +61,10 @@ pub struct CompleteArgs {
     /// Also write the completed TSDF (.tsdf).
     #[arg(long)]
     pub save_tsdf: Option<PathBuf>,
+    /// Complete in overlapping chunks of this many voxels per edge (bounded memory; a multiple
+    /// of the model's size multiple). Default: the whole scene in one pass.
+    #[arg(long)]
+    pub chunk: Option<usize>,
     /// Add per-vertex glTF attributes `_CONFIDENCE` (occupancy probability) and `_OBSERVED`
     /// (1 = seen in the input, 0 = completed).
     #[arg(long)]

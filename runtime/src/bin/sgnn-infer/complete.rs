@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use serde_json::json;
-use sgnn_runtime::bundle::{Bundle, annotate_mesh, complete_volume};
+use sgnn_runtime::bundle::{Bundle, annotate_mesh, complete_volume, complete_volume_chunked};
 use sgnn_runtime::fusion::{FusionParams, fuse_scan};
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
 use sgnn_runtime::tsdf::{read_tsdf, write_tsdf};
@@ -46,7 +46,11 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let seconds_input = t.elapsed().as_secs_f64();
     let spin = spinner(quiet, "completing");
     let t = Instant::now();
-    let done = complete_volume(&bundle, &input).with_context(|| format!("completing {}", a.input.display()))?;
+    let done = match a.chunk {
+        Some(c) => complete_volume_chunked(&bundle, &input, c),
+        None => complete_volume(&bundle, &input),
+    }
+    .with_context(|| format!("completing {}", a.input.display()))?;
     let seconds_complete = t.elapsed().as_secs_f64();
     spin.set_message("marching cubes");
     let t = Instant::now();
