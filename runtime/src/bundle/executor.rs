@@ -143,7 +143,7 @@ impl Bundle {
                     (output, Reg::Sparse { set, c: 1, data: v })
                 }
                 PlanOp::Conv { input, output, kind, weight, bias, relu } => {
-                    let (set, c, x) = sparse(&regs, input)?;
+                    let (set, c, x) = sparse(regs, input)?;
                     let (shape, w) = self.weights.get(weight).ok_or_else(|| err(format!("no tensor {weight:?}")))?;
                     let cw = ConvWeights {
                         volume: shape[0],
@@ -170,7 +170,7 @@ impl Bundle {
                     (output, Reg::Sparse { set: out_set, c: cw.c_out, data: y })
                 }
                 PlanOp::Affine { input, output, scale, shift, relu } => {
-                    let (set, c, mut x) = sparse(&regs, input)?;
+                    let (set, c, mut x) = sparse(regs, input)?;
                     let (s, t) = (tensor(scale)?, tensor(shift)?);
                     for row in x.chunks_exact_mut(c.max(1)) {
                         for ((v, a), b) in row.iter_mut().zip(&s).zip(&t) {
@@ -183,14 +183,14 @@ impl Bundle {
                     (output, Reg::Sparse { set, c, data: x })
                 }
                 PlanOp::Add { a, b, output } => {
-                    let (set, c, mut x) = sparse(&regs, a)?;
-                    let (_, _, y) = sparse(&regs, b)?;
+                    let (set, c, mut x) = sparse(regs, a)?;
+                    let (_, _, y) = sparse(regs, b)?;
                     x.iter_mut().zip(&y).for_each(|(p, q)| *p += q);
                     (output, Reg::Sparse { set, c, data: x })
                 }
                 PlanOp::Concat { inputs, output } => {
                     let parts: Vec<(Arc<CoordSet>, usize, Vec<f32>)> =
-                        inputs.iter().map(|r| sparse(&regs, r)).collect::<Result<_, _>>()?;
+                        inputs.iter().map(|r| sparse(regs, r)).collect::<Result<_, _>>()?;
                     let set = parts[0].0.clone();
                     let c: usize = parts.iter().map(|p| p.1).sum();
                     let mut data = Vec::with_capacity(set.len() * c);
@@ -202,24 +202,24 @@ impl Bundle {
                     (output, Reg::Sparse { set, c, data })
                 }
                 PlanOp::Unpool { input, like, output } => {
-                    let (coarse, c, x) = sparse(&regs, input)?;
-                    let (fine, _, _) = sparse(&regs, like)?;
+                    let (coarse, c, x) = sparse(regs, input)?;
+                    let (fine, _, _) = sparse(regs, like)?;
                     let map = RowMap::parents(&fine, &coarse).ok_or_else(|| err("a fine site has no parent".into()))?;
                     (output, Reg::Sparse { set: fine, c, data: gather_rows(&x, c, &map) })
                 }
                 PlanOp::Expand { input, output } => {
-                    let (set, c, x) = sparse(&regs, input)?;
+                    let (set, c, x) = sparse(regs, input)?;
                     let children = Arc::new(set.children()?);
                     (output, Reg::Sparse { set: children, c, data: gather_rows(&x, c, &RowMap::expansion(set.len())) })
                 }
                 PlanOp::Linear { input, output, weight, bias } => {
-                    let (set, _, x) = sparse(&regs, input)?;
+                    let (set, _, x) = sparse(regs, input)?;
                     let (shape, w) = self.weights.get(weight).ok_or_else(|| err(format!("no tensor {weight:?}")))?;
                     let lin = Linear { c_in: shape[0], c_out: shape[1], w: w.to_vec(), b: tensor(bias)? };
                     (output, Reg::Sparse { set, c: lin.c_out, data: lin.forward(&x) })
                 }
                 PlanOp::ToDense { input, output, stride } => {
-                    let (set, c, x) = sparse(&regs, input)?;
+                    let (set, c, x) = sparse(regs, input)?;
                     let d = dims.map(|n| n / *stride as usize);
                     let cells = d[0] * d[1] * d[2];
                     let mut data = vec![0.0f32; c * cells];
@@ -293,8 +293,8 @@ impl Bundle {
                     continue;
                 }
                 PlanOp::Prune { logits, input, output } => {
-                    let (_, _, l) = sparse(&regs, logits)?;
-                    let (set, c, x) = sparse(&regs, input)?;
+                    let (_, _, l) = sparse(regs, logits)?;
+                    let (set, c, x) = sparse(regs, input)?;
                     let kept = keep_rows(&l, m.max_sites);
                     let mut data = Vec::with_capacity(kept.len() * c);
                     for &r in &kept {
@@ -310,19 +310,19 @@ impl Bundle {
                     continue;
                 }
                 PlanOp::Skip { input, skip, output } => {
-                    let (set, c, x) = sparse(&regs, input)?;
-                    let (sset, sc, s) = sparse(&regs, skip)?;
+                    let (set, c, x) = sparse(regs, input)?;
+                    let (sset, sc, s) = sparse(regs, skip)?;
                     let map = RowMap::matching(&set, &sset);
                     (output, Reg::Sparse { set, c: c + sc, data: concat_skip(&x, c, &s, sc, &map) })
                 }
                 PlanOp::LevelOutput { level, occ, sdf } => {
-                    let (set, _, o) = sparse(&regs, occ)?;
-                    let (_, _, s) = sparse(&regs, sdf)?;
+                    let (set, _, o) = sparse(regs, occ)?;
+                    let (_, _, s) = sparse(regs, sdf)?;
                     out.levels.push(LevelResult { level: *level, set, occ: o, sdf: s });
                     continue;
                 }
                 PlanOp::SurfaceOutput { sdf } => {
-                    let (set, _, s) = sparse(&regs, sdf)?;
+                    let (set, _, s) = sparse(regs, sdf)?;
                     out.surface = Some((set, s));
                     continue;
                 }
