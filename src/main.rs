@@ -135,6 +135,9 @@ enum DataCommand {
         /// Furniture per 4 m² of floor.
         #[arg(long, default_value_t = 1.0)]
         density: f64,
+        /// Put every scene into this split (train, val or test) instead of 80/10/10.
+        #[arg(long, value_parser = ["train", "val", "test"])]
+        split: Option<String>,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -366,7 +369,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Data(DataCommand::Generate { scenes, seed, frames, input_frames, voxel_size, density, output }) => {
+        Command::Data(DataCommand::Generate { scenes, seed, frames, input_frames, voxel_size, density, split, output }) => {
             anyhow::ensure!(scenes > 0, "--scenes must be at least 1");
             anyhow::ensure!(frames > 0, "--frames must be at least 1");
             anyhow::ensure!(density.is_finite() && density >= 0.0, "--density must be a non-negative number");
@@ -374,7 +377,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let fusion = FusionParams { voxel_size, ..FusionParams::default() };
             fusion.validate()?;
             let options =
-                sgnn::data::GenerateOptions { scenes, seed, frames, input_frames, density, fusion, ..Default::default() };
+                sgnn::data::GenerateOptions { scenes, seed, frames, input_frames, density, fusion, split, ..Default::default() };
             let bar = indicatif::ProgressBar::new(scenes as u64);
             let started = std::time::Instant::now();
             let summary = sgnn::data::generate_dataset(&output, &options, &bar)?;

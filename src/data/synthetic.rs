@@ -58,6 +58,9 @@ pub struct GenerateOptions {
     pub fusion: FusionParams,
     /// The sensor model.
     pub sensor: SensorModel,
+    /// Put every scene in this split (`train`, `val` or `test`) instead of 80/10/10, e.g. for a
+    /// held-out test set from its own seed.
+    pub split: Option<String>,
 }
 
 impl Default for GenerateOptions {
@@ -70,6 +73,7 @@ impl Default for GenerateOptions {
             input_frames: "random:0.5".into(),
             fusion: FusionParams::default(),
             sensor: SensorModel::default(),
+            split: None,
         }
     }
 }
@@ -119,7 +123,7 @@ pub fn generate_dataset(
     let mut scenes = Vec::new();
     for i in 0..options.scenes {
         let seed = options.seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
-        let split = split_of(i, options.scenes);
+        let split = options.split.as_deref().unwrap_or_else(|| split_of(i, options.scenes));
         let dir = out.join(split).join(format!("scene_{i:04}"));
         std::fs::create_dir_all(&dir).map_err(io(&dir))?;
         let room = RoomDescription::generate(seed, options.density);
