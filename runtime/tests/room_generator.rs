@@ -44,15 +44,57 @@ fn rooms_are_seeded_inside_and_free_of_interpenetration() {
                     slo[0] >= lo[0] - 1e-9 && slo[1] >= lo[1] - 1e-9 && shi[0] <= hi[0] + 1e-9 && shi[1] <= hi[1] + 1e-9,
                     "{s:?} outside {a:?}"
                 );
-                assert!(slo[2] >= -1e-9 && shi[2] <= a.size[2] + 1e-9, "{s:?} not on the floor");
+                assert!(slo[2] >= a.base - 1e-9 && shi[2] <= a.base + a.size[2] + 1e-9, "{s:?} not on its base");
             }
             for b in &room.furniture[i + 1..] {
-                assert!(!overlaps(a, b, 0.0), "seed {seed}: {a:?} overlaps {b:?}");
+                // Pieces may share a footprint only when one stands on the other.
+                let stacked = (a.base - (b.base + b.size[2])).abs() < 1e-9 || (b.base - (a.base + a.size[2])).abs() < 1e-9;
+                assert!(stacked || !overlaps(a, b, 0.0), "seed {seed}: {a:?} overlaps {b:?}");
             }
         }
         pieces += room.furniture.len();
     }
     assert!(pieces > 60, "{pieces} pieces in 20 rooms");
+}
+
+#[test]
+fn rooms_have_openings_l_shapes_and_objects_on_surfaces() {
+    let rooms: Vec<RoomDescription> = (0..40).map(|s| RoomDescription::generate(s, 1.0)).collect();
+    let doors = rooms.iter().filter(|r| r.openings.iter().any(|o| o.door)).count();
+    let windows = rooms.iter().map(|r| r.openings.iter().filter(|o| !o.door).count()).sum::<usize>();
+    let l_shaped = rooms.iter().filter(|r| r.corner.is_some()).count();
+    let items = rooms.iter().flat_map(|r| &r.furniture).filter(|f| f.base > 0.0).count();
+    let kinds: std::collections::HashSet<_> = rooms.iter().flat_map(|r| r.furniture.iter().map(|f| f.kind)).collect();
+    eprintln!(
+        "40 rooms: {doors} with a door, {windows} windows, {l_shaped} L-shaped, {items} objects on surfaces, {} kinds",
+        kinds.len()
+    );
+    assert!(doors >= 30 && windows >= 20 && l_shaped >= 5 && items >= 10 && kinds.len() == 10);
+    for r in &rooms {
+        // Cameras walk outside the corner block; the corner block is solid.
+        let (lo, hi) = r.walkable();
+        let scene = r.scene();
+        let mid = (lo + hi) * 0.5;
+        assert!(scene.signed_distance(Vec3::new(mid.x, mid.y, 1.4)) > 0.2, "seed {}: the walkable centre is not free", r.seed);
+        if let Some([x0, y0, x1, y1]) = r.corner {
+            assert!(scene.signed_distance(Vec3::new((x0 + x1) / 2.0, (y0 + y1) / 2.0, 1.0)) < 0.0);
+            assert!(lo.x >= x1 - 1e-9 || hi.x <= x0 + 1e-9 || lo.y >= y1 - 1e-9 || hi.y <= y0 + 1e-9);
+        }
+        // A ray through the middle of a window leaves the room: nothing within 20 m.
+        for o in r.openings.iter().filter(|o| !o.door) {
+            let [sx, sy, _] = r.size;
+            let (u, z) = (o.start + o.width / 2.0, o.bottom + o.height / 2.0);
+            let (target, dir) = match o.wall {
+                0 => (Vec3::new(u, 0.0, z), Vec3::new(0.0, -1.0, 0.0)),
+                1 => (Vec3::new(u, sy, z), Vec3::new(0.0, 1.0, 0.0)),
+                2 => (Vec3::new(0.0, u, z), Vec3::new(-1.0, 0.0, 0.0)),
+                _ => (Vec3::new(sx, u, z), Vec3::new(1.0, 0.0, 0.0)),
+            };
+            let from = target - dir * 0.05;
+            let hit = scene.shapes.iter().filter_map(|s| s.intersect(from, dir)).fold(f64::INFINITY, f64::min);
+            assert!(hit.is_infinite() || hit > 20.0, "seed {}: window {o:?} is closed (hit at {hit} m)", r.seed);
+        }
+    }
 }
 
 #[test]

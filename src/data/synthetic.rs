@@ -8,7 +8,7 @@ use indicatif::ProgressBar;
 use rayon::prelude::*;
 use sgnn_runtime::SplitMix64;
 use sgnn_runtime::fusion::{FuseScanError, FusionParams, fuse_scan};
-use sgnn_runtime::geometry::{UpAlignment, Vec3};
+use sgnn_runtime::geometry::UpAlignment;
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanError, ScanLayout, ScanOptions, ScanWriteError, ScanWriter};
 use sgnn_runtime::scene::{GroundTruthError, RoomDescription, SensorModel, TrajectoryConfig, demo_camera};
 use sgnn_runtime::tsdf::{TsdfFileError, write_tsdf};
@@ -134,7 +134,7 @@ pub fn generate_dataset(
         let scene = room.scene();
         let k = demo_camera();
         let [x, y, z] = room.size;
-        let (lo, hi) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(x, y, z));
+        let (lo, hi) = room.walkable();
         let mut rng = SplitMix64::new(seed ^ 0x5CA7);
         let poses = TrajectoryConfig::default().handheld(lo, hi, options.frames, &mut rng);
         let scan_dir = dir.join("scan");
@@ -170,13 +170,20 @@ pub fn generate_dataset(
         }
         scenes.push(serde_json::json!({
             "name": format!("scene_{i:04}"), "split": split, "seed": seed, "size_m": room.size,
-            "furniture": room.furniture.len(), "frames": poses.len(),
+            "furniture": room.furniture.len(), "openings": room.openings.len(), "l_shaped": room.corner.is_some(),
+            "ceiling": room.ceiling, "frames": poses.len(),
             "input_frames": i_rep.frames_used, "target_voxels": target.stats().fused_voxels,
             "input_voxels": input.stats().fused_voxels, "gt_voxels": gt.stats().fused_voxels,
         }));
         progress.inc(1);
     }
-    let summary = serde_json::json!({ "format": "sgnn-synthetic", "version": 1, "options": options, "scenes": scenes });
+    let summary = serde_json::json!({
+        "format": "sgnn-synthetic",
+        "version": 1,
+        "room_generator_version": sgnn_runtime::scene::ROOM_GENERATOR_VERSION,
+        "options": options,
+        "scenes": scenes
+    });
     let p = out.join("dataset.json");
     sgnn_runtime::atomic_write_bytes(&p, format!("{summary:#}\n").as_bytes()).map_err(io(&p))?;
     Ok(summary)

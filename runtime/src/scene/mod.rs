@@ -11,6 +11,6 @@ mod trajectory;
 pub use analytic_scene::{AnalyticScene, Shape};
 pub use demo_scene::{demo_camera, demo_room, demo_trajectory};
 pub use ground_truth::GroundTruthError;
-pub use room_generator::{Furniture, FurnitureKind, RoomDescription, overlaps};
+pub use room_generator::{Furniture, FurnitureKind, Opening, ROOM_GENERATOR_VERSION, RoomDescription, WALL_THICKNESS, overlaps};
 pub use sensor_model::SensorModel;
 pub use trajectory::TrajectoryConfig;
