@@ -213,6 +213,18 @@ fn sgnn_train_cli_reports_bad_input() {
     assert!(!out.status.success() && err.contains("neither a synthetic dataset"), "{err}");
     let out = run(&["train", "--preset", "gpu", "--data", "x", "-o", "y"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown preset"));
+    // Every shipped configuration parses and validates.
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+    let mut n = 0;
+    for e in std::fs::read_dir(&configs).expect("configs/") {
+        let p = e.expect("entry").path();
+        if p.extension().is_some_and(|x| x == "json") {
+            let out = run(&["train", "--config", p.to_str().unwrap(), "--data", "x", "-o", "y", "--print-config"]);
+            assert!(out.status.success(), "{}: {}", p.display(), String::from_utf8_lossy(&out.stderr));
+            n += 1;
+        }
+    }
+    assert!(n >= 7, "{n} configurations");
 }
 
 #[test]

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Trains the default model and every ablation at one short, equal cost (configs/short.json merged
+# into each), then evaluates each on the test split of DATA (and the kitchen pair if given).
+# Resumable: rerun to continue an interrupted run.
+#
+#   scripts/run_ablations.sh DATA RUNS [KITCHEN_PAIR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+data=${1:?usage: run_ablations.sh DATA RUNS [KITCHEN_PAIR]}
+runs=${2:?usage: run_ablations.sh DATA RUNS [KITCHEN_PAIR]}
+kitchen=${3:-}
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/var/tmp/sgnn-target}"
+cargo build -q --bin sgnn
+sgnn="$CARGO_TARGET_DIR/debug/sgnn"
+mkdir -p "$runs"
+for name in default ablation-no-masking ablation-crop-holes ablation-levels3 ablation-ground-truth ablation-original-weight; do
+  cfg="$runs/$name.json"
+  if [ "$name" = default ]; then
+    cp configs/short.json "$cfg"
+  else
+    python3 - "$cfg" configs/short.json "configs/$name.json" <<'PY'
+import json, sys
+def merge(a, b):
+    for k, v in b.items():
+        a[k] = merge(a.get(k, {}), v) if isinstance(v, dict) and isinstance(a.get(k), dict) else v
+    return a
+out, *parts = sys.argv[1:]
+cfg = {}
+for p in parts:
+    cfg = merge(cfg, json.load(open(p)))
+json.dump(cfg, open(out, "w"), indent=2)
+PY
+  fi
+  resume=()
+  [ -f "$runs/$name/latest.json" ] && resume=(--resume)
+  "$sgnn" train --config "$cfg" --data "$data" -o "$runs/$name" "${resume[@]}"
+  "$sgnn" export "$runs/$name" -o "$runs/$name/bundle"
+  real=()
+  [ -n "$kitchen" ] && real=(--real "$kitchen")
+  "$sgnn" eval -m "$runs/$name/bundle" --data "$data" "${real[@]}" -o "$runs/$name/eval" > /dev/null
+  echo "== $name: $runs/$name/eval/summary.md"
+done
