@@ -79,9 +79,12 @@ enum Command {
     /// (synthetic scenes); the input scan as a baseline. Writes scenes/*.json, summary.md,
     /// summary.json and renders/*.png.
     Eval {
-        /// The bundle folder.
-        #[arg(short, long)]
-        model: PathBuf,
+        /// The bundle folder (evaluated through the portable runtime).
+        #[arg(short, long, required_unless_present = "checkpoint", conflicts_with = "checkpoint")]
+        model: Option<PathBuf>,
+        /// Or a run / checkpoint folder, evaluated through burn (the reference implementation).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
         /// A synthetic dataset (its `--split` scenes are evaluated).
         #[arg(long)]
         data: Option<PathBuf>,
@@ -258,9 +261,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Eval { model, data, split, real, renders, poisson, poisson_depth, output } => {
+        Command::Eval { model, checkpoint, data, split, real, renders, poisson, poisson_depth, output } => {
             let t0 = std::time::Instant::now();
-            let bundle = sgnn::runtime::bundle::Bundle::load(&model)?;
+            let bundle = model.as_deref().map(sgnn::runtime::bundle::Bundle::load).transpose()?;
+            let trained = checkpoint.as_deref().map(sgnn::export::load_trained).transpose()?;
+            let completer = match (&bundle, &trained) {
+                (Some(b), _) => sgnn::eval::Completer::Bundle(b),
+                (None, Some((m, cfg, _, _))) => sgnn::eval::Completer::Burn(m, cfg.voxel_size),
+                (None, None) => anyhow::bail!("give -m BUNDLE or --checkpoint RUN"),
+            };
+            let model = model.or(checkpoint).unwrap_or_default();
             let mut dirs = Vec::new();
             if let Some(d) = &data {
                 let split_dir = d.join(&split);
@@ -293,7 +303,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 let render = (i < renders).then(|| output.join("renders").join(format!("{name}.png")));
                 let work = output.join("work");
                 let r =
-                    sgnn::eval::evaluate_scene(&bundle, d, render.as_deref(), baseline.as_ref().map(|b| (b, work.as_path())))?;
+                    sgnn::eval::evaluate_scene(&completer, d, render.as_deref(), baseline.as_ref().map(|b| (b, work.as_path())))?;
                 let p = output.join("scenes").join(format!("{name}.json"));
                 sgnn::runtime::atomic_write_bytes(&p, serde_json::to_string_pretty(&r)?.as_bytes())
                     .with_context(|| p.display().to_string())?;

@@ -117,4 +117,52 @@ fn sgnn_eval_writes_tables_and_renders() {
     assert!(out.join("renders/scene_0002.png").is_file());
     let o = std::process::Command::new(sgnn).arg("eval").arg("-m").arg(&bundle).arg("-o").arg(&out).output().expect("run");
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nothing to evaluate"));
+
+    // A checkpoint through burn and its exported bundle through the runtime give the same metrics.
+    let cfg = dir.0.join("tiny.json");
+    std::fs::write(
+        &cfg,
+        r#"{"seed": 1, "voxel_size": 0.1, "model": {"levels": 3, "encoder_dim": 4, "dense": {"enc": [6, 8], "dec": [8, 6], "c_out": 6}, "refine_dim": 4, "fcn_scales": 2},
+            "crop": {"dims": [16, 16, 32], "levels": 3, "min_input_voxels": 20}, "schedule": {"level_iterations": 2, "fade": 0},
+            "batch_size": 2, "iterations": 8, "checkpoint_every": 8, "validate_every": 0}"#,
+    )
+    .expect("config");
+    let run = dir.0.join("run");
+    let o = std::process::Command::new(sgnn)
+        .args(["train", "--config"])
+        .arg(&cfg)
+        .arg("--data")
+        .arg(&data)
+        .arg("-o")
+        .arg(&run)
+        .output()
+        .expect("train");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let exported = dir.0.join("bundle");
+    let o = std::process::Command::new(sgnn).arg("export").arg(&run).arg("-o").arg(&exported).output().expect("export");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let eval = |args: &[&std::ffi::OsStr], out: &std::path::Path| -> serde_json::Value {
+        let o = std::process::Command::new(sgnn)
+            .arg("eval")
+            .args(args)
+            .arg("--data")
+            .arg(&data)
+            .arg("--renders")
+            .arg("0")
+            .arg("-o")
+            .arg(out)
+            .output()
+            .expect("eval");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&std::fs::read(out.join("scenes/scene_0002.json")).expect("scene json")).expect("json")
+    };
+    let burn = eval(&["--checkpoint".as_ref(), run.as_os_str()], &dir.0.join("eval-burn"));
+    let rt = eval(&["-m".as_ref(), exported.as_os_str()], &dir.0.join("eval-runtime"));
+    for region in ["entire", "unobserved", "near_reference", "near_predicted"] {
+        let (a, b) = (&burn["vs_target"]["sgnn"][region], &rt["vs_target"]["sgnn"][region]);
+        match (a.as_f64(), b.as_f64()) {
+            (Some(x), Some(y)) => assert!((x - y).abs() < 1e-4, "{region}: burn {x} vs runtime {y}"),
+            _ => assert_eq!(a, b, "{region}"),
+        }
+    }
 }

@@ -6,7 +6,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use sgnn_runtime::bundle::{Bundle, complete_volume};
+use sgnn_runtime::bundle::{Bundle, complete_volume, predicted_volume, scene_input};
+
+use crate::model::Sgnn;
 use sgnn_runtime::fusion::{BLOCK_SIZE, TsdfVolume};
 use sgnn_runtime::mesh::{View, marching_cubes, render_panels};
 use sgnn_runtime::tsdf::read_tsdf;
@@ -65,10 +67,43 @@ fn target_box(target: &TsdfVolume) -> ([i32; 3], [i32; 3]) {
     (lo, hi)
 }
 
-/// Evaluates `bundle` on the scene folder `dir` (`input.tsdf`, `target.tsdf`, optional
+/// What completes a scene: a bundle through the portable runtime (what users run), or a
+/// checkpoint through burn (the reference implementation).
+pub enum Completer<'a> {
+    /// A bundle.
+    Bundle(&'a Bundle),
+    /// A trained burn model (inference mode) with its voxel size.
+    Burn(&'a Sgnn, f32),
+}
+
+impl Completer<'_> {
+    /// Truncation, voxels.
+    pub fn truncation(&self) -> f32 {
+        match self {
+            Completer::Bundle(b) => b.manifest.truncation_voxels,
+            Completer::Burn(..) => 3.0,
+        }
+    }
+
+    /// The completed volume and the number of input sites.
+    pub fn complete(&self, input: &TsdfVolume) -> Result<(TsdfVolume, usize), String> {
+        match self {
+            Completer::Bundle(b) => complete_volume(b, input).map(|d| (d.volume, d.input_sites)).map_err(|e| e.to_string()),
+            Completer::Burn(model, voxel) => {
+                let tau = self.truncation();
+                let scene = scene_input(input, *voxel, tau, 4usize << (model.levels() - 1)).map_err(|e| e.to_string())?;
+                let result = model.predict_scene(&scene).map_err(|e| e.to_string())?;
+                let v = predicted_volume(input, tau, scene.origin, &result).map_err(|e| e.to_string())?;
+                Ok((v, scene.sites.len()))
+            }
+        }
+    }
+}
+
+/// Evaluates a model on the scene folder `dir` (`input.tsdf`, `target.tsdf`, optional
 /// `gt.tsdf`); writes a render to `render` if given.
 pub fn evaluate_scene(
-    bundle: &Bundle,
+    completer: &Completer<'_>,
     dir: &Path,
     render: Option<&Path>,
     poisson: Option<(&PoissonBaseline, &Path)>,
@@ -77,11 +112,11 @@ pub fn evaluate_scene(
     let read = |name: &str| read_tsdf(&dir.join(name)).map(|f| f.volume).map_err(|e| err(e.to_string()));
     let (input, target) = (read("input.tsdf")?, read("target.tsdf")?);
     let gt = if dir.join("gt.tsdf").is_file() { Some(read("gt.tsdf")?) } else { None };
-    let tau = bundle.manifest.truncation_voxels;
+    let tau = completer.truncation();
     let t = Instant::now();
-    let done = complete_volume(bundle, &input).map_err(|e| err(e.to_string()))?;
+    let (pred, input_sites) = completer.complete(&input).map_err(err)?;
     let seconds = t.elapsed().as_secs_f64();
-    let pred = &done.volume;
+    let pred = &pred;
     let (lo, hi) = target_box(&target);
     let mut vs_target = BTreeMap::new();
     let mut vs_gt = BTreeMap::new();
@@ -130,7 +165,7 @@ pub fn evaluate_scene(
     Ok(SceneEval {
         scene: dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
         kind: if gt.is_some() { "synthetic".into() } else { "real".into() },
-        input_sites: done.input_sites,
+        input_sites,
         seconds,
         vs_target,
         vs_ground_truth: vs_gt,

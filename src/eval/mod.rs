@@ -7,6 +7,6 @@ mod poisson_baseline;
 mod surface_metrics;
 
 pub use distance_metrics::{DistanceMetrics, Reference, distance_metrics, unsigned_distance};
-pub use evaluation::{EvalError, SceneEval, evaluate_scene, summary_table};
+pub use evaluation::{Completer, EvalError, SceneEval, evaluate_scene, summary_table};
 pub use poisson_baseline::PoissonBaseline;
 pub use surface_metrics::{MAX_DISTANCE_VOXELS, SurfaceMetrics, surface_metrics};
