@@ -61,6 +61,7 @@ pub fn tiny() -> TrainConfig {
         checkpoint_every: 3,
         validate_every: 0,
         validation_crops: 0,
+        real_fraction: 0.0,
     }
 }
 
@@ -283,6 +284,13 @@ fn crops_have_pooled_level_targets_and_are_seeded() {
             }
         }
     }
+    // Weighted scene choice (real_fraction): zero weight never drawn.
+    let mut other = (*scene).clone();
+    other.name = "other".into();
+    let two = CropSampler::new(vec![scene.clone(), Arc::new(other)], config.crop.clone()).expect("sampler");
+    let weighted = two.with_weights(&[0.0, 1.0]).expect("weights");
+    let w = weighted.sample(6, &mut SplitMix64::new(3));
+    assert!(w.origins.iter().all(|(n, _)| n == "other"), "{:?}", w.origins);
     let surface = a.levels[0].occ.iter().filter(|&&o| o == 1).count();
     let missing = a.levels[0].weight.iter().filter(|&&w| w > 1.0).count();
     assert!(surface > 0 && missing > 0 && missing < surface, "surface {surface}, missing {missing}");

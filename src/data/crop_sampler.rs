@@ -146,6 +146,8 @@ pub struct Batch {
 pub struct CropSampler {
     scenes: Vec<Arc<SceneGrid>>,
     config: CropConfig,
+    /// Cumulative scene probabilities; `None` = uniform.
+    cumulative: Option<Vec<f64>>,
 }
 
 impl CropSampler {
@@ -164,7 +166,40 @@ impl CropSampler {
         {
             return Err(format!("ground-truth supervision needs synthetic scenes; {} has no gt.tsdf", s.name));
         }
-        Ok(CropSampler { scenes, config })
+        Ok(CropSampler { scenes, config, cumulative: None })
+    }
+
+    /// Draws scenes with these relative weights (one per scene, non-negative, not all zero)
+    /// instead of uniformly.
+    pub fn with_weights(mut self, weights: &[f64]) -> Result<CropSampler, String> {
+        if weights.len() != self.scenes.len() || weights.iter().any(|w| !(w.is_finite() && *w >= 0.0)) {
+            return Err(format!("{} scene weights for {} scenes, or a negative weight", weights.len(), self.scenes.len()));
+        }
+        let total: f64 = weights.iter().sum();
+        if total <= 0.0 {
+            return Err("all scene weights are zero".into());
+        }
+        let mut acc = 0.0;
+        self.cumulative = Some(
+            weights
+                .iter()
+                .map(|w| {
+                    acc += w / total;
+                    acc
+                })
+                .collect(),
+        );
+        Ok(self)
+    }
+
+    fn pick(&self, rng: &mut SplitMix64) -> usize {
+        match &self.cumulative {
+            None => rng.below(self.scenes.len()),
+            Some(c) => {
+                let u = rng.unit_f64();
+                c.iter().position(|&p| u < p).unwrap_or(self.scenes.len() - 1)
+            }
+        }
     }
 
     /// The configuration.
@@ -188,7 +223,7 @@ impl CropSampler {
         let d = self.config.dims;
         let mut best = (0, [0; 3], 0usize);
         for _ in 0..32 {
-            let s = rng.below(self.scenes.len());
+            let s = self.pick(rng);
             let scene = &self.scenes[s];
             let origin = [0, 1, 2].map(|k| {
                 let slack = scene.dims[k] as i64 - d[k] as i64;

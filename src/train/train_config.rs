@@ -31,6 +31,9 @@ pub struct TrainConfig {
     pub validate_every: usize,
     /// Fixed validation crops (drawn once from the seed).
     pub validation_crops: usize,
+    /// Share of training crops drawn from real scan pairs (scenes without ground truth) when
+    /// both real and synthetic scenes are given; 0 = every scene equally likely. Default 0.
+    pub real_fraction: f64,
 }
 
 impl Default for TrainConfig {
@@ -57,6 +60,7 @@ impl TrainConfig {
             checkpoint_every: 100,
             validate_every: 500,
             validation_crops: 32,
+            real_fraction: 0.0,
         }
     }
 
@@ -100,6 +104,9 @@ impl TrainConfig {
         }
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
             return Err(format!("learning_rate must be positive (got {})", self.learning_rate));
+        }
+        if !(0.0..=1.0).contains(&self.real_fraction) {
+            return Err(format!("real_fraction must be in [0, 1] (got {})", self.real_fraction));
         }
         if !(self.voxel_size.is_finite() && self.voxel_size > 0.0) {
             return Err(format!("voxel_size must be positive (got {})", self.voxel_size));

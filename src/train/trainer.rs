@@ -178,7 +178,14 @@ pub fn train(
     sgnn_runtime::atomic_write_bytes(&metrics_path, text.as_bytes()).map_err(io(&metrics_path))?;
     let mut metrics = std::fs::OpenOptions::new().append(true).open(&metrics_path).map_err(io(&metrics_path))?;
 
-    let sampler = CropSampler::new(data.train.clone(), config.crop.clone()).map_err(TrainError::Config)?;
+    let mut sampler = CropSampler::new(data.train.clone(), config.crop.clone()).map_err(TrainError::Config)?;
+    let n_real = data.train.iter().filter(|s| !s.has_ground_truth()).count();
+    let n_syn = data.train.len() - n_real;
+    if config.real_fraction > 0.0 && n_real > 0 && n_syn > 0 {
+        let (wr, ws) = (config.real_fraction / n_real as f64, (1.0 - config.real_fraction) / n_syn as f64);
+        let weights: Vec<f64> = data.train.iter().map(|s| if s.has_ground_truth() { ws } else { wr }).collect();
+        sampler = sampler.with_weights(&weights).map_err(TrainError::Config)?;
+    }
     let val = if data.val.is_empty() || config.validate_every == 0 {
         None
     } else {
