@@ -75,6 +75,10 @@ pub struct MetricsLine {
     pub weights: Vec<f32>,
     /// Seconds for this iteration (train) or the whole validation (val).
     pub seconds: f64,
+    /// Seconds of a training iteration's phases: crop sampling, forward + losses, backward,
+    /// optimizer step (absent in lines written before it existed).
+    #[serde(default)]
+    pub phases: [f64; 4],
 }
 
 impl MetricsLine {
@@ -90,6 +94,7 @@ impl MetricsLine {
             iou: l.iou.clone(),
             weights: weights.to_vec(),
             seconds,
+            phases: [0.0; 4],
         }
     }
 }
@@ -209,6 +214,7 @@ pub fn train(
     while state.step < end {
         let it0 = Instant::now();
         let batch = sampler.sample(config.batch_size, &mut rng);
+        let t_data = it0.elapsed().as_secs_f64();
         let weights = config.schedule.weights(state.step, levels);
         let run_levels: Vec<bool> = weights.iter().map(|&w| w > 0.0).collect();
         let maps = KernelMapCache::new();
@@ -219,13 +225,16 @@ pub fn train(
         if !line.loss.is_finite() {
             return Err(TrainError::NotFinite(state.step + 1));
         }
+        let t_forward = it0.elapsed().as_secs_f64();
         let grads = GradientsParams::from_grads(losses.total.backward(), &model);
+        let t_backward = it0.elapsed().as_secs_f64();
         model = optimizer.step(config.learning_rate, model, grads);
         state.step += 1;
         state.rng_state = rng.state();
         let seconds = it0.elapsed().as_secs_f64();
         state.train_seconds += seconds;
-        let line = MetricsLine { seconds, ..line };
+        let phases = [t_data, t_forward - t_data, t_backward - t_forward, seconds - t_backward];
+        let line = MetricsLine { seconds, phases, ..line };
         writeln!(metrics, "{}", serde_json::to_string(&line).unwrap_or_default()).map_err(io(&metrics_path))?;
         progress.set_position(state.step as u64);
         progress.set_message(format!(
@@ -300,6 +309,7 @@ fn validate(model: &Sgnn, batches: &[Batch], weights: &[f32], sdf_terms: bool, s
         iou: vec![],
         weights: weights.to_vec(),
         seconds: 0.0,
+        phases: [0.0; 4],
     });
     a.loss /= n;
     a.bce.iter_mut().chain(a.l1.iter_mut()).chain(a.iou.iter_mut()).for_each(|v| *v /= n);
