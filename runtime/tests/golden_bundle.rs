@@ -81,6 +81,14 @@ fn sgnn_infer_complete_writes_a_valid_mesh_and_is_deterministic() {
         }
     }
     assert_eq!(found, 2, "both custom attributes");
+    // `info` on a bundle validates it and summarises it.
+    let o = run_infer(&["info", bundle.to_str().unwrap()]);
+    assert!(
+        o.status.success() && stdout(&o).contains("3 levels") && stdout(&o).contains("validated"),
+        "{}{}",
+        stdout(&o),
+        stderr(&o)
+    );
     // Bad input: a bundle folder without a manifest, a wrong voxel size.
     let o = run_infer(&[
         "complete",

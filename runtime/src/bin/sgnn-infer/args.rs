@@ -24,7 +24,7 @@ pub enum Command {
     Fuse(FuseArgs),
     /// Extract the surface of a .tsdf file as a mesh (.glb or .ply).
     Mesh(MeshArgs),
-    /// Print what a .tsdf file or a scan folder holds.
+    /// Print what a .tsdf file, a scan folder or a model bundle holds.
     Info(InfoArgs),
     /// Render the built-in demo room as a scan, fuse it and write a mesh.
     Demo(DemoArgs),
@@ -185,7 +185,7 @@ pub struct MeshArgs {
 
 #[derive(Debug, Args)]
 pub struct InfoArgs {
-    /// A .tsdf file or a scan folder.
+    /// A .tsdf file, a scan folder or a bundle folder.
     pub path: PathBuf,
     /// Print JSON instead of text.
     #[arg(long)]

@@ -1,4 +1,4 @@
-//! `sgnn-infer info`: what a `.tsdf` file or a scan folder holds.
+//! `sgnn-infer info`: what a `.tsdf` file, a scan folder or a model bundle holds.
 
 use anyhow::bail;
 use serde_json::json;
@@ -9,7 +9,55 @@ use crate::args::InfoArgs;
 use crate::fuse::volume_summary;
 use crate::report::print_rows;
 
+/// A model bundle: manifest summary, files, plan, parameters (after validating it).
+fn bundle_info(a: &InfoArgs) -> anyhow::Result<()> {
+    let b = sgnn_runtime::bundle::Bundle::load(&a.path)?;
+    let m = &b.manifest;
+    let mut ops: std::collections::BTreeMap<&str, usize> = std::collections::BTreeMap::new();
+    for op in &m.plan {
+        let v = serde_json::to_value(op).unwrap_or_default();
+        let name = match v.get("op").and_then(|o| o.as_str()) {
+            Some("conv") => "conv",
+            Some("affine") => "affine",
+            Some("linear") => "linear",
+            Some("stage") => "stage",
+            _ => "other",
+        };
+        *ops.entry(name).or_default() += 1;
+    }
+    if a.json {
+        let v = json!({ "path": a.path.display().to_string(), "manifest": m, "sparse_parameters": b.weights.parameters() });
+        println!("{v:#}");
+        return Ok(());
+    }
+    let files: Vec<String> = m.files.iter().map(|f| format!("{} ({} bytes, fnv1a64 {})", f.name, f.bytes, f.fnv1a64)).collect();
+    let rows = vec![
+        ("format", format!("{} version {} (validated: checksums, shapes, plan)", m.format, m.version)),
+        ("voxel size", format!("{} m, truncation {} voxels, axes {}", m.voxel_size_m, m.truncation_voxels, m.axis_order)),
+        ("network", format!("{} levels, encoder widths {:?}, refinement width {}", m.levels, m.encoder_widths, m.refine_dim)),
+        (
+            "plan",
+            format!(
+                "{} ops ({} convolutions, {} affines, {} linear heads)",
+                m.plan.len(),
+                ops.get("conv").unwrap_or(&0),
+                ops.get("affine").unwrap_or(&0),
+                ops.get("linear").unwrap_or(&0)
+            ),
+        ),
+        ("sparse weights", format!("{} tensors, {} values", b.weights.len(), b.weights.parameters())),
+        ("dense stage", format!("{} [{} ch] → {:?}", m.dense.input, m.dense.input_channels, m.dense.outputs)),
+        ("grid multiple", format!("{} voxels", b.size_multiple())),
+        ("files", files.join(", ")),
+    ];
+    print_rows(false, "bundle", &rows);
+    Ok(())
+}
+
 pub fn run(a: InfoArgs) -> anyhow::Result<()> {
+    if a.path.is_dir() && a.path.join("manifest.json").is_file() {
+        return bundle_info(&a);
+    }
     if a.path.is_dir() {
         return scan_info(a);
     }
