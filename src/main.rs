@@ -145,6 +145,30 @@ enum DataCommand {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Scan a triangle mesh (OBJ or PLY, metres) like a synthetic room: handheld walk, sensor
+    /// model, scan/, target.tsdf, input.tsdf, gt.tsdf (the mesh's truncation band), preview.png.
+    Mesh {
+        /// The mesh file (.obj or .ply).
+        mesh: PathBuf,
+        /// Output folder.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Frames of the handheld walk.
+        #[arg(long, default_value_t = 100)]
+        frames: usize,
+        /// Seed of the trajectory and the noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The input's frames.
+        #[arg(long, default_value = "random:0.5")]
+        input_frames: String,
+        /// Voxel edge, metres.
+        #[arg(long, default_value_t = 0.02)]
+        voxel_size: f32,
+        /// The mesh is Y-up (rotated to z-up).
+        #[arg(long)]
+        y_up: bool,
+    },
     /// Make a self-supervised input/target pair from a real scan: input.tsdf (a subset of the
     /// frames) and target.tsdf (all frames), on one grid.
     Real {
@@ -394,6 +418,29 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             bar.finish_and_clear();
             let n = summary["scenes"].as_array().map_or(0, Vec::len);
             println!("generated {n} scenes in {:.1} s into {}", started.elapsed().as_secs_f64(), output.display());
+            Ok(())
+        }
+        Command::Data(DataCommand::Mesh { mesh, output, frames, seed, input_frames, voxel_size, y_up }) => {
+            anyhow::ensure!(frames > 0, "--frames must be at least 1");
+            let _: FrameSelection = input_frames.parse()?;
+            let fusion = FusionParams { voxel_size, ..FusionParams::default() };
+            fusion.validate()?;
+            let options = sgnn::data::MeshScanOptions { frames, seed, input_frames, fusion, y_up, ..Default::default() };
+            let bar = indicatif::ProgressBar::new(0);
+            let t = std::time::Instant::now();
+            let s = sgnn::data::scan_mesh(&mesh, &output, &options, &bar)?;
+            bar.finish_and_clear();
+            println!(
+                "scanned {} ({} triangles) with {} frames in {:.1} s: target {} voxels, input {} voxels, ground-truth band {} voxels → {}",
+                mesh.display(),
+                s["triangles"],
+                s["frames"],
+                t.elapsed().as_secs_f64(),
+                s["target_voxels"],
+                s["input_voxels"],
+                s["gt_voxels"],
+                output.display()
+            );
             Ok(())
         }
         Command::Data(DataCommand::Real { scan, output, input_frames, voxel_size, trunc, gravity }) => {

@@ -111,3 +111,62 @@ fn sgnn_data_generate_is_seeded_and_consistent() {
         serde_json::from_slice(&std::fs::read(a.join("dataset.json")).expect("dataset.json")).expect("json");
     assert_eq!(summary["scenes"].as_array().map(Vec::len), Some(3));
 }
+
+#[test]
+fn sgnn_data_mesh_scans_an_obj_room() {
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-mesh", std::process::id())));
+    std::fs::create_dir_all(&dir.0).expect("dir");
+    // A 4 × 3 × 2.6 m room of six slabs and a box, as an OBJ (boxes with outward quads).
+    let boxes: [([f64; 3], [f64; 3]); 7] = [
+        ([-0.2, -0.2, -0.2], [4.2, 3.2, 0.0]),
+        ([-0.2, -0.2, 2.6], [4.2, 3.2, 2.8]),
+        ([-0.2, -0.2, 0.0], [0.0, 3.2, 2.6]),
+        ([4.0, -0.2, 0.0], [4.2, 3.2, 2.6]),
+        ([0.0, -0.2, 0.0], [4.0, 0.0, 2.6]),
+        ([0.0, 3.0, 0.0], [4.0, 3.2, 2.6]),
+        ([1.5, 1.0, 0.0], [2.3, 1.6, 0.7]),
+    ];
+    let mut obj = String::new();
+    for (b, (lo, hi)) in boxes.iter().enumerate() {
+        for i in 0..8 {
+            let p = |k: usize, bit: usize| if i & bit != 0 { hi[k] } else { lo[k] };
+            obj.push_str(&format!("v {} {} {}\n", p(0, 1), p(1, 2), p(2, 4)));
+        }
+        for q in [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]] {
+            obj.push_str(&format!("f {} {} {} {}\n", b * 8 + q[0] + 1, b * 8 + q[1] + 1, b * 8 + q[2] + 1, b * 8 + q[3] + 1));
+        }
+    }
+    let mesh = dir.0.join("room.obj");
+    std::fs::write(&mesh, obj).expect("obj");
+    let out = dir.0.join("scanned");
+    let o = Command::new(env!("CARGO_BIN_EXE_sgnn"))
+        .args(["data", "mesh"])
+        .arg(&mesh)
+        .args(["--frames", "16", "--voxel-size", "0.05", "-o"])
+        .arg(&out)
+        .output()
+        .expect("run sgnn");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["scene.json", "gt.tsdf", "target.tsdf", "input.tsdf", "preview.png", "scan/camera.json"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let gt = read_tsdf(&out.join("gt.tsdf")).expect("gt");
+    assert_eq!(gt.source["complete"], serde_json::json!(false));
+    let target = read_tsdf(&out.join("target.tsdf")).expect("target").volume;
+    let near: Vec<_> = target.observed_voxels().into_iter().filter(|&v| target.sdf(v).is_some_and(|s| s.abs() <= 1.0)).collect();
+    let on = near.iter().filter(|&&v| gt.volume.sdf(v).is_some_and(|s| s.abs() <= 2.0)).count();
+    assert!(
+        near.len() > 1000 && on as f64 >= 0.95 * near.len() as f64,
+        "{on} of {} near-surface target voxels on the mesh",
+        near.len()
+    );
+    let scene = sgnn::data::SceneGrid::load(&out).expect("loads for training");
+    // Far from every surface the band-only ground truth says nothing.
+    assert_eq!(scene.ground_truth([40, 30, 26]), None);
+    let o = Command::new(env!("CARGO_BIN_EXE_sgnn"))
+        .args(["data", "mesh", "/nonexistent.obj", "-o"])
+        .arg(dir.0.join("x"))
+        .output()
+        .expect("run");
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("/nonexistent.obj"));
+}

@@ -12,6 +12,7 @@ mod gltf_output;
 mod golden_bundle;
 mod ground_truth;
 mod kitchen;
+mod mesh_scene;
 mod mesh_sphere;
 mod readers;
 mod room_generator;

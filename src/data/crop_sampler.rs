@@ -305,10 +305,13 @@ impl CropSampler {
                             input_sdf.push(s);
                         }
                         let (occ, sdf) = match cfg.supervision {
-                            Supervision::GroundTruth => {
-                                let g = scene.ground_truth(v).unwrap_or(-tau).clamp(-tau, tau);
-                                (i8::from(g.abs() < tau), g)
-                            }
+                            Supervision::GroundTruth => match scene.ground_truth(v) {
+                                Some(g) => {
+                                    let g = g.clamp(-tau, tau);
+                                    (i8::from(g.abs() < tau), g)
+                                }
+                                None => (-1, -tau),
+                            },
                             Supervision::NoMasking => match target {
                                 Some(t) => (i8::from(t.abs() < tau), t.clamp(-tau, tau)),
                                 None => (0, -tau),

@@ -2,11 +2,13 @@
 //! and the crop sampler that feeds training.
 
 mod crop_sampler;
+mod mesh_scan;
 mod scan_pair;
 mod scene_grid;
 mod synthetic;
 
 pub use crop_sampler::{Batch, CropConfig, CropSampler, LevelTargets, MissingRule, Supervision};
+pub use mesh_scan::{MeshScanOptions, scan_mesh};
 pub use scan_pair::{PairError, PairOptions, PairReport, ScanPair, make_scan_pair};
 pub use scene_grid::{SceneGrid, SceneGridError};
 pub use synthetic::{GenerateError, GenerateOptions, generate_dataset, split_of, write_preview};

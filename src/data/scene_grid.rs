@@ -46,6 +46,8 @@ pub struct SceneGrid {
     input: Vec<i16>,
     target: Vec<i16>,
     gt: Option<Vec<i16>>,
+    /// The ground truth covers all of space (analytic scenes), not only a band (meshes).
+    gt_complete: bool,
 }
 
 fn encode(v: Option<f32>) -> i16 {
@@ -110,6 +112,7 @@ impl SceneGrid {
             input: fill(input),
             target: fill(target),
             gt: gt.map(fill),
+            gt_complete: true,
         })
     }
 
@@ -118,10 +121,13 @@ impl SceneGrid {
         let input = read_tsdf(&dir.join("input.tsdf"))?.volume;
         let target = read_tsdf(&dir.join("target.tsdf"))?.volume;
         let gt_path = dir.join("gt.tsdf");
-        let gt = if gt_path.exists() { Some(read_tsdf(&gt_path)?.volume) } else { None };
+        let gt_file = if gt_path.exists() { Some(read_tsdf(&gt_path)?) } else { None };
+        let complete = gt_file.as_ref().is_none_or(|f| f.source.get("complete").and_then(|c| c.as_bool()) != Some(false));
         let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        SceneGrid::from_volumes(&name, &input, &target, gt.as_ref())
-            .map_err(|what| SceneGridError::Mismatch { dir: dir.into(), what })
+        let mut s = SceneGrid::from_volumes(&name, &input, &target, gt_file.as_ref().map(|f| &f.volume))
+            .map_err(|what| SceneGridError::Mismatch { dir: dir.into(), what })?;
+        s.gt_complete = complete;
+        Ok(s)
     }
 
     /// True if the scene has complete ground truth.
@@ -144,12 +150,17 @@ impl SceneGrid {
         self.read(&self.target, v)
     }
 
-    /// The ground truth's distance at `v`: `None` outside its box; `−τ` deep inside solids
-    /// (the exact distance there is not stored). `None` for every voxel of a real scene.
+    /// The ground truth's distance at `v`: `None` outside its box; `−τ` deep inside solids for a
+    /// complete (analytic) ground truth, `None` outside the band of a mesh's. `None` for every
+    /// voxel of a real scene.
     pub fn ground_truth(&self, v: [i32; 3]) -> Option<f32> {
         let gt = self.gt.as_ref()?;
         let cell = cell_of(v, self.origin, self.dims)?;
-        Some(if gt[cell] == UNOBSERVED { -self.truncation } else { gt[cell] as f32 / SCALE })
+        match gt[cell] {
+            UNOBSERVED if self.gt_complete => Some(-self.truncation),
+            UNOBSERVED => None,
+            q => Some(q as f32 / SCALE),
+        }
     }
 
     /// Memory held, bytes.
