@@ -141,6 +141,9 @@ enum DataCommand {
         /// Put every scene into this split (train, val or test) instead of 80/10/10.
         #[arg(long, value_parser = ["train", "val", "test"])]
         split: Option<String>,
+        /// Delete each scene's rendered scan after fusing it (keeps the TSDFs; about half the disk).
+        #[arg(long)]
+        no_scan: bool,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -403,15 +406,34 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Data(DataCommand::Generate { scenes, seed, frames, input_frames, voxel_size, density, split, output }) => {
+        Command::Data(DataCommand::Generate {
+            scenes,
+            seed,
+            frames,
+            input_frames,
+            voxel_size,
+            density,
+            split,
+            no_scan,
+            output,
+        }) => {
             anyhow::ensure!(scenes > 0, "--scenes must be at least 1");
             anyhow::ensure!(frames > 0, "--frames must be at least 1");
             anyhow::ensure!(density.is_finite() && density >= 0.0, "--density must be a non-negative number");
             let _: FrameSelection = input_frames.parse()?;
             let fusion = FusionParams { voxel_size, ..FusionParams::default() };
             fusion.validate()?;
-            let options =
-                sgnn::data::GenerateOptions { scenes, seed, frames, input_frames, density, fusion, split, ..Default::default() };
+            let options = sgnn::data::GenerateOptions {
+                scenes,
+                seed,
+                frames,
+                input_frames,
+                density,
+                fusion,
+                split,
+                keep_scan: !no_scan,
+                ..Default::default()
+            };
             let bar = indicatif::ProgressBar::new(scenes as u64);
             let started = std::time::Instant::now();
             let summary = sgnn::data::generate_dataset(&output, &options, &bar)?;

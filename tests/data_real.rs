@@ -103,6 +103,27 @@ fn sgnn_data_generate_is_seeded_and_consistent() {
             near.len()
         );
     }
+    // --no-scan keeps the TSDFs and drops the rendered frames.
+    let c = dir.0.join("c");
+    let o = Command::new(env!("CARGO_BIN_EXE_sgnn"))
+        .args([
+            "data",
+            "generate",
+            "--scenes",
+            "1",
+            "--seed",
+            "5",
+            "--frames",
+            "6",
+            "--no-scan",
+            "-o",
+            c.to_str().expect("utf-8"),
+        ])
+        .output()
+        .expect("run sgnn");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(c.join("test/scene_0000/target.tsdf").is_file() || c.join("train/scene_0000/target.tsdf").is_file());
+    assert!(!c.join("train/scene_0000/scan").exists() && !c.join("test/scene_0000/scan").exists());
     // A preview for the test scene only.
     let png = std::fs::read(a.join("test/scene_0002/preview.png")).expect("test preview");
     assert_eq!(&png[1..4], b"PNG");

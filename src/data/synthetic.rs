@@ -61,6 +61,9 @@ pub struct GenerateOptions {
     /// Put every scene in this split (`train`, `val` or `test`) instead of 80/10/10, e.g. for a
     /// held-out test set from its own seed.
     pub split: Option<String>,
+    /// Keep the rendered scan (`scan/`, about half of a scene's disk space at 4 cm: 30 MB with,
+    /// 14–19 MB without) after fusing it. Default true.
+    pub keep_scan: bool,
 }
 
 impl Default for GenerateOptions {
@@ -74,6 +77,7 @@ impl Default for GenerateOptions {
             fusion: FusionParams::default(),
             sensor: SensorModel::default(),
             split: None,
+            keep_scan: true,
         }
     }
 }
@@ -167,6 +171,9 @@ pub fn generate_dataset(
         write_tsdf(&dir.join("gt.tsdf"), &gt, source("ground truth", 0))?;
         if split == "test" {
             write_preview(&dir.join("preview.png"), &[&input, &target, &gt])?;
+        }
+        if !options.keep_scan {
+            std::fs::remove_dir_all(&scan_dir).map_err(io(&scan_dir))?;
         }
         scenes.push(serde_json::json!({
             "name": format!("scene_{i:04}"), "split": split, "seed": seed, "size_m": room.size,
