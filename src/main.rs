@@ -141,6 +141,16 @@ enum DataCommand {
         /// Put every scene into this split (train, val or test) instead of 80/10/10.
         #[arg(long, value_parser = ["train", "val", "test"])]
         split: Option<String>,
+        /// Camera path: handheld (a walk, ScanNet-like) or panoramas (tripod turns at 3 stations,
+        /// Matterport-like; about --frames frames).
+        #[arg(long, default_value = "handheld", value_parser = ["handheld", "panoramas"])]
+        trajectory: String,
+        /// Depth resolution WIDTHxHEIGHT (4:3).
+        #[arg(long, default_value = "320x240")]
+        resolution: String,
+        /// Noise-free depth (no sensor model: exact depth, no quantisation or dropout).
+        #[arg(long)]
+        ideal_sensor: bool,
         /// Delete each scene's rendered scan after fusing it (keeps the TSDFs; about half the disk).
         #[arg(long)]
         no_scan: bool,
@@ -219,6 +229,18 @@ fn train_config(config: Option<PathBuf>, preset: &str) -> anyhow::Result<sgnn::t
         serde_json::from_value(merged).with_context(|| format!("{}: not a training configuration", path.display()))?;
     config.validate().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     Ok(config)
+}
+
+fn parse_resolution(s: &str) -> anyhow::Result<[u32; 2]> {
+    let parts: Vec<u32> = s
+        .split('x')
+        .map(str::parse)
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--resolution {s:?}: expected WIDTHxHEIGHT"))?;
+    match parts[..] {
+        [w, h] if (32..=4096).contains(&w) && (24..=4096).contains(&h) && w * 3 == h * 4 => Ok([w, h]),
+        _ => anyhow::bail!("--resolution {s:?}: expected a 4:3 WIDTHxHEIGHT such as 320x240 or 640x480"),
+    }
 }
 
 fn merge(base: &mut serde_json::Value, patch: serde_json::Value) {
@@ -414,6 +436,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             voxel_size,
             density,
             split,
+            trajectory,
+            resolution,
+            ideal_sensor,
             no_scan,
             output,
         }) => {
@@ -432,7 +457,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 fusion,
                 split,
                 keep_scan: !no_scan,
-                ..Default::default()
+                trajectory,
+                resolution: parse_resolution(&resolution)?,
+                sensor: if ideal_sensor { sgnn::runtime::scene::SensorModel::IDEAL } else { Default::default() },
             };
             let bar = indicatif::ProgressBar::new(scenes as u64);
             let started = std::time::Instant::now();

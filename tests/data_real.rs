@@ -124,6 +124,22 @@ fn sgnn_data_generate_is_seeded_and_consistent() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(c.join("test/scene_0000/target.tsdf").is_file() || c.join("train/scene_0000/target.tsdf").is_file());
     assert!(!c.join("train/scene_0000/scan").exists() && !c.join("test/scene_0000/scan").exists());
+    // Tripod panoramas at 640×480 with an ideal sensor; a non-4:3 resolution is refused.
+    let d = dir.0.join("d");
+    let o = Command::new(env!("CARGO_BIN_EXE_sgnn"))
+        .args(["data", "generate", "--scenes", "1", "--frames", "9", "--voxel-size", "0.1", "--trajectory", "panoramas"])
+        .args(["--resolution", "640x480", "--ideal-sensor", "--no-scan", "-o", d.to_str().expect("utf-8")])
+        .output()
+        .expect("run sgnn");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("dataset.json")).expect("json")).expect("json");
+    assert_eq!(summary["options"]["resolution"], serde_json::json!([640, 480]));
+    assert_eq!(summary["scenes"][0]["frames"], serde_json::json!(9), "3 stations × 1 heading × 3 tilts");
+    let o = Command::new(env!("CARGO_BIN_EXE_sgnn"))
+        .args(["data", "generate", "--resolution", "640x400", "-o", "/tmp/unused"])
+        .output()
+        .expect("run");
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("4:3"));
     // A preview for the test scene only.
     let png = std::fs::read(a.join("test/scene_0002/preview.png")).expect("test preview");
     assert_eq!(&png[1..4], b"PNG");

@@ -61,6 +61,11 @@ pub struct GenerateOptions {
     /// Put every scene in this split (`train`, `val` or `test`) instead of 80/10/10, e.g. for a
     /// held-out test set from its own seed.
     pub split: Option<String>,
+    /// Camera path: `handheld` (a ScanNet-like walk, default) or `panoramas` (tripod turns at
+    /// three stations, Matterport-like).
+    pub trajectory: String,
+    /// Depth image width and height (320×240 default; 640×480 doubles the focal length).
+    pub resolution: [u32; 2],
     /// Keep the rendered scan (`scan/`, about half of a scene's disk space at 4 cm: 30 MB with,
     /// 14–19 MB without) after fusing it. Default true.
     pub keep_scan: bool,
@@ -78,6 +83,8 @@ impl Default for GenerateOptions {
             sensor: SensorModel::default(),
             split: None,
             keep_scan: true,
+            trajectory: "handheld".into(),
+            resolution: [320, 240],
         }
     }
 }
@@ -136,11 +143,25 @@ pub fn generate_dataset(
         sgnn_runtime::atomic_write_bytes(&p, json.as_bytes()).map_err(io(&p))?;
         // Scan: render, apply the sensor, write in this project's layout.
         let scene = room.scene();
-        let k = demo_camera();
+        let base = demo_camera();
+        let f = options.resolution[0] as f64 / base.width as f64;
+        let k = sgnn_runtime::geometry::PinholeIntrinsics {
+            width: options.resolution[0],
+            height: options.resolution[1],
+            fx: base.fx * f,
+            fy: base.fy * f,
+            cx: (options.resolution[0] as f64 - 1.0) / 2.0,
+            cy: (options.resolution[1] as f64 - 1.0) / 2.0,
+        };
         let [x, y, z] = room.size;
         let (lo, hi) = room.walkable();
         let mut rng = SplitMix64::new(seed ^ 0x5CA7);
-        let poses = TrajectoryConfig::default().handheld(lo, hi, options.frames, &mut rng);
+        let poses = if options.trajectory == "panoramas" {
+            let per_station = options.frames.div_ceil(9).max(1);
+            TrajectoryConfig::default().panoramas(lo, hi, 3, per_station, &mut rng)
+        } else {
+            TrajectoryConfig::default().handheld(lo, hi, options.frames, &mut rng)
+        };
         let scan_dir = dir.join("scan");
         // Frames render in parallel; each frame's sensor noise has its own seed, so the files
         // do not depend on the thread count.
