@@ -295,3 +295,81 @@ fn crops_have_pooled_level_targets_and_are_seeded() {
     let missing = a.levels[0].weight.iter().filter(|&&w| w > 1.0).count();
     assert!(surface > 0 && missing > 0 && missing < surface, "surface {surface}, missing {missing}");
 }
+
+/// Collects every float parameter's gradient (in visiting order; `None` for running statistics).
+struct GradCollector<'a> {
+    grads: &'a burn::tensor::Gradients,
+    out: Vec<Option<Vec<f32>>>,
+}
+
+impl burn::module::ModuleVisitor for GradCollector<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
+        let g = param.val().grad(self.grads).map(|t| t.into_data().convert::<f32>().try_into_vec::<f32>().expect("f32"));
+        self.out.push(g);
+    }
+}
+
+/// Adds `eps` to element `index` of the `target`-th float parameter.
+struct Perturb {
+    target: usize,
+    index: usize,
+    eps: f32,
+    seen: usize,
+}
+
+impl burn::module::ModuleMapper for Perturb {
+    fn map_float<const D: usize>(&mut self, param: burn::module::Param<Tensor<D>>) -> burn::module::Param<Tensor<D>> {
+        let i = self.seen;
+        self.seen += 1;
+        if i != self.target {
+            return param;
+        }
+        let (index, eps) = (self.index, self.eps);
+        param.map(|t| {
+            let dims = t.dims();
+            let device = t.device();
+            let mut v = t.into_data().convert::<f32>().try_into_vec::<f32>().expect("f32");
+            v[index] += eps;
+            Tensor::<D>::from_data(TensorData::new(v, dims), &device).require_grad()
+        })
+    }
+}
+
+#[test]
+fn full_model_weight_gradients_match_finite_differences() {
+    use burn::module::Module;
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-fdw", std::process::id())));
+    let config = tiny();
+    let sampler = CropSampler::new(vec![scene(&dir.0)], config.crop.clone()).expect("sampler");
+    let batch = sampler.sample(2, &mut SplitMix64::new(11));
+    let dev = Device::flex().autodiff();
+    let model = config.model.init(config.seed, &dev);
+    let input = Sgnn::input_tensor(batch.input_coords.clone(), batch.input_sdf.clone(), &dev).expect("input");
+    let mut kept = Vec::new();
+    let (_, total) = loss_at(&model, &input, &batch, &config, &mut kept);
+    let grads = total.backward();
+    let mut c = GradCollector { grads: &grads, out: Vec::new() };
+    model.visit(&mut c);
+    let with_grad: Vec<usize> =
+        (0..c.out.len()).filter(|&i| c.out[i].as_ref().is_some_and(|g| g.iter().any(|v| *v != 0.0))).collect();
+    assert!(with_grad.len() > 20, "{} parameters with gradients", with_grad.len());
+    // Parameters spread over the network: encoder, dense stage, refinement, surface.
+    let picks: Vec<usize> =
+        [0.0, 0.2, 0.4, 0.6, 0.8, 1.0].iter().map(|q| with_grad[((with_grad.len() - 1) as f64 * q) as usize]).collect();
+    let mut checked = 0;
+    for &p in &picks {
+        let g = c.out[p].as_ref().expect("gradient");
+        let (index, &analytic) = g.iter().enumerate().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs())).expect("non-empty");
+        let eps = 1e-3f32;
+        let plus = model.clone().map(&mut Perturb { target: p, index, eps, seen: 0 });
+        let minus = model.clone().map(&mut Perturb { target: p, index, eps: -eps, seen: 0 });
+        let (lp, _) = loss_at(&plus, &input, &batch, &config, &mut kept);
+        let (lm, _) = loss_at(&minus, &input, &batch, &config, &mut kept);
+        let numeric = (lp - lm) / (2.0 * eps);
+        let rel = (analytic - numeric).abs() / analytic.abs().max(1e-2);
+        eprintln!("parameter {p} element {index}: autodiff {analytic:.5}, finite differences {numeric:.5}");
+        assert!(rel < 0.05, "parameter {p} element {index}: autodiff {analytic}, finite differences {numeric} (relative {rel})");
+        checked += 1;
+    }
+    assert_eq!(checked, picks.len());
+}
