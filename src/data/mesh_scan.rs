@@ -4,16 +4,16 @@
 use std::path::Path;
 
 use indicatif::ProgressBar;
-use rayon::prelude::*;
 use sgnn_runtime::SplitMix64;
-use sgnn_runtime::fusion::{FusionParams, fuse_scan};
-use sgnn_runtime::geometry::{UpAlignment, Vec3};
+use sgnn_runtime::fusion::FusionParams;
+use sgnn_runtime::geometry::Vec3;
 use sgnn_runtime::mesh::mesh_to_tsdf;
-use sgnn_runtime::scan::{FrameSelection, Scan, ScanLayout, ScanOptions, ScanWriter};
+use sgnn_runtime::scan::FrameSelection;
 use sgnn_runtime::scene::{MeshScene, SensorModel, TrajectoryConfig, demo_camera};
 use sgnn_runtime::tsdf::write_tsdf;
 
-use super::{GenerateError, write_preview};
+use super::GenerateError;
+use super::synthetic::{scan_and_fuse, write_preview};
 
 /// How to scan a mesh.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -71,26 +71,17 @@ pub fn scan_mesh(
     let poses = TrajectoryConfig::default().handheld(lo, hi, options.frames, &mut rng);
     progress.set_length(poses.len() as u64);
     let reach = 2.0 * (hi - lo).norm();
-    let images: Vec<_> = poses
-        .par_iter()
-        .enumerate()
-        .map(|(f, pose)| {
-            let mut noise = SplitMix64::new(options.seed ^ (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            let img = options.sensor.apply(&scene.render_depth(&k, pose, reach), &k, &mut noise);
-            progress.inc(1);
-            img
-        })
-        .collect();
-    let scan_dir = out.join("scan");
-    let mut writer = ScanWriter::create(&scan_dir, ScanLayout::Sgnn, k)?;
-    for (image, pose) in images.iter().zip(&poses) {
-        writer.push(image, pose)?;
-    }
-    writer.finish()?;
-    let scan = Scan::open(&scan_dir, &ScanOptions::default())?;
-    let hidden = ProgressBar::hidden();
-    let (target, t_rep) = fuse_scan(&scan, &FrameSelection::All, options.fusion, UpAlignment::NONE, &hidden)?;
-    let (input, i_rep) = fuse_scan(&scan, &selection, options.fusion, UpAlignment::NONE, &hidden)?;
+    let ((target, t_rep), (input, i_rep)) = scan_and_fuse(
+        &out.join("scan"),
+        &poses,
+        k,
+        &options.sensor,
+        options.seed,
+        options.fusion,
+        &selection,
+        &|pose| scene.render_depth(&k, pose, reach),
+        progress,
+    )?;
     let gt = mesh_to_tsdf(&scene.mesh, *target.grid(), options.fusion.truncation_voxels);
     let source = |role: &str, frames: usize| serde_json::json!({ "mesh": mesh.display().to_string(), "role": role, "frames_used": frames, "fusion": options.fusion });
     write_tsdf(&out.join("target.tsdf"), &target, source("target", t_rep.frames_used))?;

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use indicatif::ProgressBar;
 use rayon::prelude::*;
 use sgnn_runtime::SplitMix64;
-use sgnn_runtime::fusion::{FuseScanError, FusionParams, fuse_scan};
-use sgnn_runtime::geometry::UpAlignment;
-use sgnn_runtime::scan::{FrameSelection, Scan, ScanError, ScanLayout, ScanOptions, ScanWriteError, ScanWriter};
+use sgnn_runtime::fusion::{FuseScanError, FusionParams, FusionReport, TsdfVolume, fuse_scan};
+use sgnn_runtime::geometry::{CameraToWorld, PinholeIntrinsics, UpAlignment};
+use sgnn_runtime::scan::{DepthImage, FrameSelection, Scan, ScanError, ScanLayout, ScanOptions, ScanWriteError, ScanWriter};
 use sgnn_runtime::scene::{GroundTruthError, RoomDescription, SensorModel, TrajectoryConfig, demo_camera};
 use sgnn_runtime::tsdf::{TsdfFileError, write_tsdf};
 
@@ -89,6 +89,47 @@ impl Default for GenerateOptions {
     }
 }
 
+/// A fused volume and its report.
+pub(crate) type Fused = (TsdfVolume, FusionReport);
+
+/// Renders `poses` with `render`, applies `sensor` (frame `f`'s noise seeded from `seed` and
+/// `f`, so the files do not depend on the thread count), writes the scan to `scan_dir` in this
+/// project's layout, and fuses the target (all frames) and the input (`selection`) on one grid.
+/// `progress` advances per rendered frame.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn scan_and_fuse(
+    scan_dir: &Path,
+    poses: &[CameraToWorld],
+    k: PinholeIntrinsics,
+    sensor: &SensorModel,
+    seed: u64,
+    fusion: FusionParams,
+    selection: &FrameSelection,
+    render: &(dyn Fn(&CameraToWorld) -> DepthImage + Sync),
+    progress: &ProgressBar,
+) -> Result<(Fused, Fused), GenerateError> {
+    let images: Vec<_> = poses
+        .par_iter()
+        .enumerate()
+        .map(|(f, pose)| {
+            let mut noise = SplitMix64::new(seed ^ (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            let image = sensor.apply(&render(pose), &k, &mut noise);
+            progress.inc(1);
+            image
+        })
+        .collect();
+    let mut writer = ScanWriter::create(scan_dir, ScanLayout::Sgnn, k)?;
+    for (image, pose) in images.iter().zip(poses) {
+        writer.push(image, pose)?;
+    }
+    writer.finish()?;
+    let scan = Scan::open(scan_dir, &ScanOptions::default())?;
+    let hidden = ProgressBar::hidden();
+    let target = fuse_scan(&scan, &FrameSelection::All, fusion, UpAlignment::NONE, &hidden)?;
+    let input = fuse_scan(&scan, selection, fusion, UpAlignment::NONE, &hidden)?;
+    Ok((target, input))
+}
+
 /// Writes `path`: the surfaces of `volumes` side by side (top-down and oblique, shaded).
 pub fn write_preview(path: &Path, volumes: &[&sgnn_runtime::fusion::TsdfVolume]) -> Result<(), GenerateError> {
     use sgnn_runtime::mesh::{View, marching_cubes, render_panels};
@@ -145,7 +186,7 @@ pub fn generate_dataset(
         let scene = room.scene();
         let base = demo_camera();
         let f = options.resolution[0] as f64 / base.width as f64;
-        let k = sgnn_runtime::geometry::PinholeIntrinsics {
+        let k = PinholeIntrinsics {
             width: options.resolution[0],
             height: options.resolution[1],
             fx: base.fx * f,
@@ -163,26 +204,18 @@ pub fn generate_dataset(
             TrajectoryConfig::default().handheld(lo, hi, options.frames, &mut rng)
         };
         let scan_dir = dir.join("scan");
-        // Frames render in parallel; each frame's sensor noise has its own seed, so the files
-        // do not depend on the thread count.
-        let images: Vec<_> = poses
-            .par_iter()
-            .enumerate()
-            .map(|(f, pose)| {
-                let mut noise = SplitMix64::new(seed ^ (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-                options.sensor.apply(&scene.render_depth(&k, pose, 2.0 * (x + y + z)), &k, &mut noise)
-            })
-            .collect();
-        let mut writer = ScanWriter::create(&scan_dir, ScanLayout::Sgnn, k)?;
-        for (image, pose) in images.iter().zip(&poses) {
-            writer.push(image, pose)?;
-        }
-        writer.finish()?;
-        // Target (all frames), input (subset), ground truth: one grid, z up already.
-        let scan = Scan::open(&scan_dir, &ScanOptions::default())?;
-        let hidden = ProgressBar::hidden();
-        let (target, t_rep) = fuse_scan(&scan, &FrameSelection::All, options.fusion, UpAlignment::NONE, &hidden)?;
-        let (input, i_rep) = fuse_scan(&scan, &selection, options.fusion, UpAlignment::NONE, &hidden)?;
+        let reach = 2.0 * (x + y + z);
+        let ((target, t_rep), (input, i_rep)) = scan_and_fuse(
+            &scan_dir,
+            &poses,
+            k,
+            &options.sensor,
+            seed,
+            options.fusion,
+            &selection,
+            &|pose| scene.render_depth(&k, pose, reach),
+            &ProgressBar::hidden(),
+        )?;
         let grid = *target.grid();
         let pad = 4.0 * options.fusion.voxel_size as f64;
         let gt = scene.ground_truth_volume(grid, options.fusion.truncation_voxels, [-pad; 3], [x + pad, y + pad, z + pad])?;

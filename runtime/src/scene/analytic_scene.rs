@@ -145,20 +145,33 @@ impl AnalyticScene {
 
     /// Ray-cast depth image (camera z, metres; 0 where nothing is hit within `max_depth`).
     pub fn render_depth(&self, k: &PinholeIntrinsics, pose: &CameraToWorld, max_depth: f64) -> DepthImage {
-        let mut image = DepthImage::empty(k.width, k.height);
-        let r = pose.0.rotation;
-        let o = pose.centre();
-        for v in 0..k.height {
-            for u in 0..k.width {
-                let ray = k.ray(u as f64, v as f64);
-                let d = r.apply(Vec3::new(ray[0], ray[1], ray[2]));
-                // With d = R·(x, y, 1), the parameter t is the camera-z depth itself.
-                let t = self.shapes.iter().filter_map(|s| s.intersect(o, d)).fold(f64::INFINITY, f64::min);
-                if t.is_finite() && t <= max_depth {
-                    image.depth[(v * k.width + u) as usize] = t as f32;
-                }
+        cast_depth(k, pose, max_depth, |o, d| {
+            let t = self.shapes.iter().filter_map(|s| s.intersect(o, d)).fold(f64::INFINITY, f64::min);
+            t.is_finite().then_some(t)
+        })
+    }
+}
+
+/// A depth image by casting one ray per pixel: `hit(o, d)` is the nearest ray parameter; with
+/// `d = R·(x, y, 1)` that parameter is the camera-z depth itself (0 where nothing is hit within
+/// `max_depth`). Shared by the analytic and the mesh renderers.
+pub(crate) fn cast_depth(
+    k: &PinholeIntrinsics,
+    pose: &CameraToWorld,
+    max_depth: f64,
+    hit: impl Fn(Vec3, Vec3) -> Option<f64>,
+) -> DepthImage {
+    let mut image = DepthImage::empty(k.width, k.height);
+    let r = pose.0.rotation;
+    let o = pose.centre();
+    for v in 0..k.height {
+        for u in 0..k.width {
+            let ray = k.ray(u as f64, v as f64);
+            let d = r.apply(Vec3::new(ray[0], ray[1], ray[2]));
+            if let Some(t) = hit(o, d).filter(|&t| t <= max_depth) {
+                image.depth[(v * k.width + u) as usize] = t as f32;
             }
         }
-        image
     }
+    image
 }

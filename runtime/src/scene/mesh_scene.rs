@@ -162,19 +162,7 @@ impl MeshScene {
 
     /// Ray-cast depth image (camera z, metres; 0 where nothing is hit within `max_depth`).
     pub fn render_depth(&self, k: &PinholeIntrinsics, pose: &CameraToWorld, max_depth: f64) -> DepthImage {
-        let mut image = DepthImage::empty(k.width, k.height);
-        let r = pose.0.rotation;
-        let o = pose.centre();
-        for v in 0..k.height {
-            for u in 0..k.width {
-                let ray = k.ray(u as f64, v as f64);
-                let d = r.apply(Vec3::new(ray[0], ray[1], ray[2]));
-                if let Some(t) = self.intersect(o, d).filter(|&t| t <= max_depth) {
-                    image.depth[(v * k.width + u) as usize] = t as f32;
-                }
-            }
-        }
-        image
+        super::analytic_scene::cast_depth(k, pose, max_depth, |o, d| self.intersect(o, d))
     }
 
     /// Loads an OBJ (`v`, `f`; polygons fanned) or PLY (ASCII or binary little-endian; vertex
