@@ -113,6 +113,31 @@ fn sgnn_infer_complete_writes_a_valid_mesh_and_is_deterministic() {
     ]);
     assert!(!o.status.success() && stderr(&o).contains("voxel"), "{}", stderr(&o));
     assert!(!scratch.path("y.glb").exists());
+    // The demo with a model: fused at the model's voxel size, completed, both meshes written.
+    let (done, raw) = (scratch.path("demo-done.glb"), scratch.path("demo-raw.glb"));
+    let o = run_infer(&[
+        "demo",
+        "--frames",
+        "8",
+        "-m",
+        bundle.to_str().unwrap(),
+        "-o",
+        done.to_str().unwrap(),
+        "--input-mesh",
+        raw.to_str().unwrap(),
+        "--attributes",
+    ]);
+    assert!(o.status.success() && stdout(&o).contains("completed"), "{}{}", stdout(&o), stderr(&o));
+    assert!(std::fs::metadata(&done).map(|m| m.len()).unwrap_or(0) > 1000 && raw.exists());
+    let glb = std::fs::read(&done).expect("demo glb");
+    assert!(String::from_utf8_lossy(&glb).contains("_CONFIDENCE"), "attributes in the demo mesh");
+    // --input-mesh needs a model; a missing bundle is named and nothing is written.
+    let o = run_infer(&["demo", "--frames", "8", "-o", scratch.path("z.glb").to_str().unwrap(), "--input-mesh", "i.glb"]);
+    assert!(!o.status.success() && stderr(&o).contains("--model"), "{}", stderr(&o));
+    let o =
+        run_infer(&["demo", "--frames", "8", "-m", scratch.0.to_str().unwrap(), "-o", scratch.path("z.glb").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("manifest.json"), "{}", stderr(&o));
+    assert!(!scratch.path("z.glb").exists());
 }
 
 #[test]

@@ -45,8 +45,10 @@ impl Default for TrainConfig {
 impl TrainConfig {
     /// The CPU default: 4 cm voxels, 32×32×64 crops (the paper's 1.28 × 1.28 × 2.56 m crop at half
     /// the resolution, 1/8 the voxels), batch 4, the paper's network and four levels, levels
-    /// entering every 1000 iterations (the surface stage at 4000), 10 000 iterations: about
-    /// 1.2 s per iteration with every level running on the 2-core development machine, ≈ 3.3 h.
+    /// entering every 1000 iterations (the surface stage at 4000), 8000 iterations. Measured on
+    /// the 2-core development machine: 0.27 s per iteration with the dense level only, 0.3–0.7 s
+    /// while levels 1–2 enter, ≈ 2.3 s with every level (a trained model keeps more sites than an
+    /// untrained one): ≈ 3.9 h in all, the budget of about four hours.
     pub fn cpu() -> TrainConfig {
         TrainConfig {
             seed: 0,
@@ -55,7 +57,7 @@ impl TrainConfig {
             crop: CropConfig::default(),
             schedule: ScheduleConfig { level_iterations: 1000, fade: 100, surface_weight: 1.0 },
             batch_size: 4,
-            iterations: 10_000,
+            iterations: 8_000,
             learning_rate: 1e-3,
             checkpoint_every: 100,
             validate_every: 500,

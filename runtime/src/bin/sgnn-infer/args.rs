@@ -26,7 +26,8 @@ pub enum Command {
     Mesh(MeshArgs),
     /// Print what a .tsdf file, a scan folder or a model bundle holds.
     Info(InfoArgs),
-    /// Render the built-in demo room as a scan, fuse it and write a mesh.
+    /// Render the built-in demo room as a scan, fuse it, complete it with a model (--model) and
+    /// write a mesh.
     Demo(DemoArgs),
     /// Complete a scan with a trained model: fuse (a scan folder) or read (.tsdf), run the
     /// sparse generative network, and write the completed mesh.
@@ -211,4 +212,14 @@ pub struct DemoArgs {
     /// Vertex colours.
     #[arg(long, value_enum, default_value_t = ColorArg::Height)]
     pub color: ColorArg,
+    /// Complete the fused scan with this model bundle before meshing (fused at the model's voxel
+    /// size and truncation, which then replace --voxel-size and --trunc).
+    #[arg(short, long)]
+    pub model: Option<PathBuf>,
+    /// With --model: also write the mesh of the scan as fused, before completion (.glb or .ply).
+    #[arg(long, requires = "model")]
+    pub input_mesh: Option<PathBuf>,
+    /// With --model: add the per-vertex `_CONFIDENCE` and `_OBSERVED` glTF attributes.
+    #[arg(long, requires = "model")]
+    pub attributes: bool,
 }

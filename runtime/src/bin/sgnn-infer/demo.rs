@@ -1,10 +1,11 @@
 //! `sgnn-infer demo`: the built-in default input — a furnished room rendered along a handheld
-//! loop, fused and meshed.
+//! loop, fused, completed with a model bundle when one is given, and meshed.
 
 use std::time::Instant;
 
 use anyhow::{Context, bail};
 use rayon::prelude::*;
+use sgnn_runtime::bundle::{Bundle, annotate_mesh, complete_volume};
 use sgnn_runtime::fusion::Integrator;
 use sgnn_runtime::geometry::{UpAlignment, Vec3};
 use sgnn_runtime::scan::{ScanLayout, ScanWriter};
@@ -14,7 +15,7 @@ use sgnn_runtime::tsdf::write_tsdf;
 use crate::args::DemoArgs;
 use crate::fuse::{fusion_params, volume_summary};
 use crate::mesh::{extract, mesh_rows, write_mesh};
-use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress};
+use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress, spinner};
 
 pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
     let started = Instant::now();
@@ -25,7 +26,20 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
     if a.frames == 0 {
         bail!("--frames must be at least 1");
     }
-    let params = fusion_params(&a.fusion)?;
+    if let Some(p) = &a.input_mesh {
+        check_output(p, &["glb", "ply"])?;
+    }
+    let mut params = fusion_params(&a.fusion)?;
+    let bundle = match &a.model {
+        Some(m) => {
+            let b = Bundle::load(m).with_context(|| format!("loading the model {}", m.display()))?;
+            params.voxel_size = b.manifest.voxel_size_m;
+            params.truncation_voxels = b.manifest.truncation_voxels;
+            params.validate()?;
+            Some(b)
+        }
+        None => None,
+    };
     let scene = demo_room();
     let camera = demo_camera();
     let poses = demo_trajectory(a.frames);
@@ -57,11 +71,39 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         let source = serde_json::json!({ "scan": "built-in demo room", "frames_used": poses.len(), "fusion": params });
         write_tsdf(t, &volume, source)?;
     }
-    let mesh = extract(&volume, a.color)?;
-    write_mesh(&a.output, &ext, &mesh)?;
     let (vrows, _) = volume_summary(&volume);
     let mut rows = vec![("scene", format!("built-in demo room, {} frames {}×{}", poses.len(), camera.width, camera.height))];
     rows.extend(vrows);
+    let mesh = match (&bundle, &a.model) {
+        (Some(bundle), Some(model)) => {
+            let spin = spinner(quiet, "completing");
+            let t = Instant::now();
+            let done = complete_volume(bundle, &volume).context("completing the demo scan")?;
+            let seconds = t.elapsed().as_secs_f64();
+            spin.finish_and_clear();
+            if let Some(p) = &a.input_mesh {
+                let input_mesh = extract(&volume, a.color)?;
+                write_mesh(p, &check_output(p, &["glb", "ply"])?, &input_mesh)?;
+                rows.push(("input mesh", format!("{} triangles → {}", input_mesh.triangle_count(), p.display())));
+            }
+            let mut mesh = extract(&done.volume, a.color)?;
+            if a.attributes {
+                annotate_mesh(&mut mesh, &done, &volume);
+            }
+            let surface = done.result.surface.as_ref().map_or(0, |(s, _)| s.len());
+            rows.push((
+                "model",
+                format!("{} ({} levels, {} m voxels)", model.display(), bundle.manifest.levels, bundle.manifest.voxel_size_m),
+            ));
+            rows.push((
+                "completed",
+                format!("{surface} voxels predicted from {} input sites in {seconds:.2} s", done.input_sites),
+            ));
+            mesh
+        }
+        _ => extract(&volume, a.color)?,
+    };
+    write_mesh(&a.output, &ext, &mesh)?;
     rows.extend(mesh_rows(&mesh));
     rows.push(("time", format!("{:.2} s", started.elapsed().as_secs_f64())));
     rows.push(("peak memory", mib(peak_rss_bytes())));
