@@ -265,7 +265,21 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             source.insert("train_seconds".to_string(), serde_json::json!(state.train_seconds));
             source.insert("config".to_string(), serde_json::to_value(&config)?);
             source.insert("generator".to_string(), serde_json::json!(concat!("sgnn ", env!("CARGO_PKG_VERSION"))));
-            let manifest = sgnn::export::export_bundle(&model, &config, source, &output)?;
+            // The run's configuration, log (up to the exported step) and curves travel with it.
+            let run = ckpt.parent().and_then(std::path::Path::parent).unwrap_or(&checkpoint);
+            let mut extras = vec![("training/config.json".to_string(), serde_json::to_vec_pretty(&config)?)];
+            let log: String = sgnn::train::read_metrics(run)
+                .into_iter()
+                .filter(|m| m.step <= state.step)
+                .map(|m| serde_json::to_string(&m).map(|l| l + "\n"))
+                .collect::<Result<_, _>>()?;
+            if !log.is_empty() {
+                extras.push(("training/metrics.jsonl".to_string(), log.into_bytes()));
+            }
+            if let Ok(png) = std::fs::read(run.join("curves.png")) {
+                extras.push(("training/curves.png".to_string(), png));
+            }
+            let manifest = sgnn::export::export_bundle(&model, &config, source, &extras, &output)?;
             let bytes: u64 = manifest.files.iter().map(|f| f.bytes).sum();
             println!(
                 "exported {} (step {}, {} plan ops, {} files, {:.1} KiB) to {} in {:.2} s",

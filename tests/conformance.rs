@@ -43,7 +43,7 @@ fn runtime_matches_burn_on_every_level() {
     let (model, cfg, state, _) = load_trained(&run).expect("load trained");
     assert_eq!((cfg, state.step), (config.clone(), 8));
     let bundle_dir = dir.0.join("bundle");
-    export_bundle(&model, &config, BTreeMap::new(), &bundle_dir).expect("export");
+    export_bundle(&model, &config, BTreeMap::new(), &[], &bundle_dir).expect("export");
     let bundle = Bundle::load(&bundle_dir).expect("load bundle");
 
     let sampler = CropSampler::new(vec![scene], config.crop.clone()).expect("sampler");
@@ -89,7 +89,7 @@ fn damaged_bundles_are_rejected_with_the_file_named() {
     let config = tiny();
     let model = config.model.init(1, &Device::flex());
     let good = dir.0.join("good");
-    export_bundle(&model, &config, BTreeMap::new(), &good).expect("export");
+    export_bundle(&model, &config, BTreeMap::new(), &[], &good).expect("export");
     Bundle::load(&good).expect("a fresh export loads");
     let copy = |name: &str| {
         let d = dir.0.join(name);

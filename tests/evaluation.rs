@@ -141,6 +141,10 @@ fn sgnn_eval_writes_tables_and_renders() {
     let exported = dir.0.join("bundle");
     let o = std::process::Command::new(sgnn).arg("export").arg(&run).arg("-o").arg(&exported).output().expect("export");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The run's configuration, log and curves travel with the bundle.
+    let log = std::fs::read_to_string(exported.join("training/metrics.jsonl")).expect("training log in the bundle");
+    assert_eq!(log.lines().filter(|l| l.contains("\"train\"")).count(), 8, "one line per iteration");
+    assert!(exported.join("training/config.json").is_file() && exported.join("training/curves.png").is_file());
     let eval = |args: &[&std::ffi::OsStr], out: &std::path::Path| -> serde_json::Value {
         let o = std::process::Command::new(sgnn)
             .arg("eval")

@@ -72,10 +72,14 @@ pub fn load_trained(path: &Path) -> Result<(Sgnn, TrainConfig, CheckpointState, 
 }
 
 /// Exports `model` (trained with `config`) to the bundle folder `out`, replacing it if present.
+/// `extras` are further files (relative path, bytes) written into the folder with it — the
+/// training configuration, log and curves, say; they are not part of the manifest and the
+/// runtime ignores them.
 pub fn export_bundle(
     model: &Sgnn,
     config: &TrainConfig,
     source: BTreeMap<String, serde_json::Value>,
+    extras: &[(String, Vec<u8>)],
     out: &Path,
 ) -> Result<Manifest, ExportError> {
     let model = model.valid();
@@ -121,8 +125,15 @@ pub fn export_bundle(
     }
     std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
     let json = serde_json::to_string_pretty(&manifest).map_err(|e| invalid(e.to_string()))?;
-    for (f, bytes) in [("dense.onnx", &onnx[..]), ("sparse.safetensors", &sparse[..]), ("manifest.json", json.as_bytes())] {
+    let files = [("dense.onnx", &onnx[..]), ("sparse.safetensors", &sparse[..]), ("manifest.json", json.as_bytes())];
+    for (f, bytes) in files.into_iter().chain(extras.iter().map(|(f, b)| (f.as_str(), &b[..]))) {
         let p = tmp.join(f);
+        if Path::new(f).is_absolute() || f.split('/').any(|c| c == "..") {
+            return Err(invalid(format!("extra file {f:?} must be a relative path inside the bundle")));
+        }
+        if let Some(d) = p.parent() {
+            std::fs::create_dir_all(d).map_err(io(d))?;
+        }
         std::fs::write(&p, bytes).map_err(io(&p))?;
     }
     let old = parent.join(format!(".{name}.old-{}", std::process::id()));

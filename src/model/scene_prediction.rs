@@ -37,6 +37,7 @@ impl Sgnn {
             levels,
             surface: out.surface.as_ref().map(|(s, v)| (s.clone(), values(v))),
             stages: vec![("burn forward".into(), t.elapsed().as_secs_f64())],
+            kernel_maps: maps.stats(),
         })
     }
 }

@@ -85,7 +85,9 @@ impl Bundle {
             )));
         }
         let mut input = Some((sites, tsdf));
-        if self.run_ops(&plan[..split], 0, &mut regs, &mut input, dims, &mut out, &maps)? {
+        let stopped = self.run_ops(&plan[..split], 0, &mut regs, &mut input, dims, &mut out, &maps)?;
+        out.kernel_maps = maps.stats();
+        if stopped {
             return Ok(out);
         }
         drop(maps);
@@ -132,6 +134,10 @@ impl Bundle {
                     let chunk_maps = KernelMapCache::new();
                     let mut r = PlanResult::default();
                     self.run_ops(&plan[split..], split, &mut chunk_regs, &mut None, [chunk; 3], &mut r, &chunk_maps)?;
+                    let st = chunk_maps.stats();
+                    out.kernel_maps.builds += st.builds;
+                    out.kernel_maps.hits += st.hits;
+                    out.kernel_maps.build_seconds += st.build_seconds;
                     let inside = |c: &Coord, stride: i32| {
                         let g = [c.x * stride + origin[0], c.y * stride + origin[1], c.z * stride + origin[2]];
                         (0..3).all(|k| g[k] >= core_lo[k] && g[k] < core_lo[k] + core as i32 && (g[k] as usize) < dims[k])

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use super::{Bundle, ConvKind, PlanOp};
 use crate::sparse::{
-    ConvWeights, Coord, CoordError, CoordSet, KernelMapCache, Linear, RowMap, concat_skip, conv_forward, gather_rows,
+    CacheStats, ConvWeights, Coord, CoordError, CoordSet, KernelMapCache, Linear, RowMap, concat_skip, conv_forward, gather_rows,
 };
 
 /// The rows to keep: `logit > 0`, at most `max` (highest logits first, ties by row; 0 = no
@@ -72,6 +72,8 @@ pub struct PlanResult {
     pub surface: Option<(Arc<CoordSet>, Vec<f32>)>,
     /// Seconds per stage, in order.
     pub stages: Vec<(String, f64)>,
+    /// Kernel maps built and reused (their build time is part of the stages' seconds).
+    pub kernel_maps: CacheStats,
 }
 
 pub(super) enum Reg {
@@ -89,6 +91,7 @@ impl Bundle {
         let mut out = PlanResult::default();
         let mut input = Some((sites, tsdf));
         self.run_ops(&self.manifest.plan, 0, &mut regs, &mut input, dims, &mut out, &maps)?;
+        out.kernel_maps = maps.stats();
         Ok(out)
     }
 

@@ -80,6 +80,13 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             ),
         ),
         ("levels", per_level.join(", ")),
+        (
+            "kernel maps",
+            format!(
+                "{} built in {:.3} s (part of the stage times), {} reuses",
+                r.kernel_maps.builds, r.kernel_maps.build_seconds, r.kernel_maps.hits
+            ),
+        ),
         ("predicted", format!("{surface} voxels at full resolution")),
     ];
     rows.extend(mesh_rows(&mesh));
@@ -109,7 +116,11 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "predicted_voxels": surface,
             "triangles": mesh.triangle_count(),
             "stages": r.stages.iter().map(|(n, s)| json!({"stage": n, "seconds": s})).collect::<Vec<_>>(),
+            "kernel_maps": json!({"built": r.kernel_maps.builds, "reused": r.kernel_maps.hits, "build_seconds": r.kernel_maps.build_seconds}),
+            "seconds_load_model": seconds_load_model,
+            "seconds_input": seconds_input,
             "seconds_network": seconds_complete,
+            "seconds_mesh": seconds_mesh,
             "seconds": started.elapsed().as_secs_f64(),
             "threads": rayon::current_num_threads(),
             "peak_rss_bytes": peak,
