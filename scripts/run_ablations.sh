@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # Trains the default model and every ablation at one short, equal cost (configs/short.json merged
-# into each), then evaluates each on the test split of DATA (and the kitchen pair if given).
-# Resumable: rerun to continue an interrupted run.
+# into each), then evaluates each on the test split of TEST_DATA (default DATA) and on the kitchen
+# pair if given, and writes RUNS/summary.md with one row per run.
+# Resumable: rerun to continue an interrupted run (finished runs and evaluations are skipped).
 #
-#   scripts/run_ablations.sh DATA RUNS [KITCHEN_PAIR]
+#   scripts/run_ablations.sh DATA RUNS [KITCHEN_PAIR [TEST_DATA]]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data=${1:?usage: run_ablations.sh DATA RUNS [KITCHEN_PAIR]}
 runs=${2:?usage: run_ablations.sh DATA RUNS [KITCHEN_PAIR]}
 kitchen=${3:-}
+test_data=${4:-$data}
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/var/tmp/sgnn-target}"
 cargo build -q --bin sgnn
 sgnn="$CARGO_TARGET_DIR/debug/sgnn"
@@ -31,12 +33,15 @@ for p in parts:
 json.dump(cfg, open(out, "w"), indent=2)
 PY
   fi
-  resume=()
-  [ -f "$runs/$name/latest.json" ] && resume=(--resume)
-  "$sgnn" train --config "$cfg" --data "$data" -o "$runs/$name" "${resume[@]}"
-  "$sgnn" export "$runs/$name" -o "$runs/$name/bundle"
-  real=()
-  [ -n "$kitchen" ] && real=(--real "$kitchen")
-  "$sgnn" eval -m "$runs/$name/bundle" --data "$data" "${real[@]}" -o "$runs/$name/eval" > /dev/null
+  if [ ! -f "$runs/$name/eval/summary.json" ]; then
+    resume=()
+    [ -f "$runs/$name/latest.json" ] && resume=(--resume)
+    "$sgnn" train --config "$cfg" --data "$data" -o "$runs/$name" "${resume[@]}"
+    "$sgnn" export "$runs/$name" -o "$runs/$name/bundle"
+    real=()
+    [ -n "$kitchen" ] && real=(--real "$kitchen")
+    "$sgnn" eval -m "$runs/$name/bundle" --data "$test_data" "${real[@]}" -o "$runs/$name/eval.tmp" > /dev/null
+    rm -rf "$runs/$name/eval" && mv "$runs/$name/eval.tmp" "$runs/$name/eval"
+  fi
   echo "== $name: $runs/$name/eval/summary.md"
 done

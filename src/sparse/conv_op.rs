@@ -6,7 +6,9 @@
 //! registers a backward step through burn's backend-extension API (see
 //! `docs/notes/burn-custom-autodiff-op.md`).
 
+use std::cell::Cell;
 use std::sync::Arc;
+use std::time::Instant;
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
@@ -36,9 +38,28 @@ fn weights(w: &FlexTensor) -> ConvWeights {
     ConvWeights { volume: s[0], c_in: s[1], c_out: s[2], w: slice(w).to_vec(), bias: None }
 }
 
+thread_local! {
+    static KERNEL_SECONDS: Cell<f64> = const { Cell::new(0.0) };
+}
+
+/// Seconds this thread has spent inside the runtime's sparse-convolution kernels (forward and
+/// both gradients) so far; the difference of two readings times the kernels between them (the
+/// training loop's profile).
+pub fn sparse_kernel_seconds() -> f64 {
+    KERNEL_SECONDS.with(Cell::get)
+}
+
+fn timed<T>(f: impl FnOnce() -> T) -> T {
+    let t = Instant::now();
+    let out = f();
+    KERNEL_SECONDS.with(|c| c.set(c.get() + t.elapsed().as_secs_f64()));
+    out
+}
+
 fn forward(x: &FlexTensor, w: &FlexTensor, map: &KernelMap) -> FlexTensor {
     let cw = weights(w);
-    let y = conv_forward(slice(x), map, &cw, false).expect("sparse conv: feature rows, weights and kernel map disagree");
+    let y =
+        timed(|| conv_forward(slice(x), map, &cw, false)).expect("sparse conv: feature rows, weights and kernel map disagree");
     flex(y, vec![map.n_out(), cw.c_out])
 }
 
@@ -56,11 +77,12 @@ impl Backward<Flex, 2> for SparseConvBackward {
         let (x, w) = ops.state;
         let cw = weights(&w);
         if let Some(node) = node_x {
-            let dx = conv_input_grad(slice(&dy), &self.map, &cw).expect("sparse conv backward: shapes");
+            let dx = timed(|| conv_input_grad(slice(&dy), &self.map, &cw)).expect("sparse conv backward: shapes");
             grads.register::<Flex>(node.id, flex(dx, vec![self.map.n_in(), cw.c_in]));
         }
         if let Some(node) = node_w {
-            let (dw, _) = conv_weight_grad(slice(&x), slice(&dy), &self.map, &cw).expect("sparse conv backward: shapes");
+            let (dw, _) =
+                timed(|| conv_weight_grad(slice(&x), slice(&dy), &self.map, &cw)).expect("sparse conv backward: shapes");
             grads.register::<Flex>(node.id, flex(dw, vec![cw.volume, cw.c_in, cw.c_out]));
         }
     }

@@ -79,6 +79,13 @@ pub struct MetricsLine {
     /// optimizer step (absent in lines written before it existed).
     #[serde(default)]
     pub phases: [f64; 4],
+    /// Of these, seconds inside the runtime's sparse-convolution kernels (forward and both
+    /// gradients) and building kernel maps (absent in lines written before they existed).
+    #[serde(default)]
+    pub sparse_kernels: f64,
+    /// Seconds building kernel maps.
+    #[serde(default)]
+    pub kernel_maps: f64,
 }
 
 impl MetricsLine {
@@ -95,6 +102,8 @@ impl MetricsLine {
             weights: weights.to_vec(),
             seconds,
             phases: [0.0; 4],
+            sparse_kernels: 0.0,
+            kernel_maps: 0.0,
         }
     }
 }
@@ -213,6 +222,7 @@ pub fn train(
     let mut last_checkpoint = run.join("checkpoints");
     while state.step < end {
         let it0 = Instant::now();
+        let k0 = crate::sparse::sparse_kernel_seconds();
         let batch = sampler.sample(config.batch_size, &mut rng);
         let t_data = it0.elapsed().as_secs_f64();
         let weights = config.schedule.weights(state.step, levels);
@@ -234,7 +244,8 @@ pub fn train(
         let seconds = it0.elapsed().as_secs_f64();
         state.train_seconds += seconds;
         let phases = [t_data, t_forward - t_data, t_backward - t_forward, seconds - t_backward];
-        let line = MetricsLine { seconds, phases, ..line };
+        let sparse_kernels = crate::sparse::sparse_kernel_seconds() - k0;
+        let line = MetricsLine { seconds, phases, sparse_kernels, kernel_maps: maps.stats().build_seconds, ..line };
         writeln!(metrics, "{}", serde_json::to_string(&line).unwrap_or_default()).map_err(io(&metrics_path))?;
         progress.set_position(state.step as u64);
         progress.set_message(format!(
@@ -310,6 +321,8 @@ fn validate(model: &Sgnn, batches: &[Batch], weights: &[f32], sdf_terms: bool, s
         weights: weights.to_vec(),
         seconds: 0.0,
         phases: [0.0; 4],
+        sparse_kernels: 0.0,
+        kernel_maps: 0.0,
     });
     a.loss /= n;
     a.bce.iter_mut().chain(a.l1.iter_mut()).chain(a.iou.iter_mut()).for_each(|v| *v /= n);
