@@ -1,0 +1,46 @@
+#!/usr/bin/env python3
+"""One Markdown table over several `sgnn eval` outputs (scripts/run_ablations.sh): per run, the
+SG-NN model's ℓ1 metrics against the target scans and the ground truth, the share of the GT
+surface it recovers, and the kitchen's ℓ1 — means over scenes, as in each run's summary.md.
+
+    python3 ablation_table.py NAME=EVAL_DIR ..."""
+import json
+import sys
+
+
+def mean(v):
+    v = [x for x in v if x is not None]
+    return sum(v) / len(v) if v else None
+
+
+def _dig(o, keys):
+    for k in keys:
+        if not isinstance(o, dict) or k not in o:
+            return None
+        o = o[k]
+    return o
+
+
+def fmt(v):
+    return "–" if v is None else f"{v:.3f}"
+
+
+rows = []
+for spec in sys.argv[1:]:
+    name, path = spec.split("=", 1)
+    scenes = json.load(open(f"{path}/summary.json"))["scenes"]
+    syn = [s for s in scenes if s["kind"] == "synthetic"]
+    real = [s for s in scenes if s["kind"] == "real"]
+    get = lambda ss, *keys: mean([_dig(s, keys) for s in ss])
+    rows.append([name, len(syn)] + [get(syn, "vs_target", "sgnn", r) for r in ("entire", "unobserved", "near_reference", "near_predicted")]
+                + [get(syn, "vs_ground_truth", "sgnn", "unobserved"), get(syn, "surface", "sgnn", "chamfer_l1"),
+                   get(syn, "surface", "sgnn", "recall_1"), get(real, "vs_target", "sgnn", "unobserved"),
+                   get(real, "vs_target", "sgnn", "entire")])
+
+
+
+print("| run | synthetic scenes | ℓ1 vs target: entire | unobserved | near target | near predicted | ℓ1 vs GT: unobserved "
+      "| Chamfer-ℓ1 vs GT | GT surface recovered | kitchen ℓ1: unobserved | kitchen: entire |")
+print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+for r in rows:
+    print(f"| {r[0]} | {r[1]} | " + " | ".join(fmt(v) for v in r[2:]) + " |")
