@@ -51,6 +51,12 @@ fn distance_metrics_have_the_known_values() {
     assert_eq!(m.voxels, known.len() * 256);
     assert_eq!(m.unobserved, m.entire, "an empty input leaves everything unobserved");
     assert_eq!(m.near_predicted, None, "nothing predicted near a surface");
+    // Ground truth: the whole box counts (τ where the GT has no voxel), or only where the target
+    // observed — the same voxels as against the scan.
+    let all = distance_metrics(Reference::GroundTruth(&target), &empty, &nothing, lo, hi, 3.0);
+    assert_eq!(all.voxels, 16 * 16 * 12);
+    let masked = distance_metrics(Reference::GroundTruthWhereObserved(&target, &target), &empty, &nothing, lo, hi, 3.0);
+    assert_eq!((masked.voxels, masked.entire), (m.voxels, m.entire));
 }
 
 fn grid_mesh(offset: f32) -> TriMesh {

@@ -48,8 +48,12 @@ pub fn unsigned_distance(v: &TsdfVolume, p: [i32; 3], tau: f32) -> Option<f32> {
 pub enum Reference<'a> {
     /// A scan: voxels in `KnownState::Unobserved` are excluded.
     Scan(&'a TsdfVolume),
-    /// Complete ground truth.
+    /// Complete ground truth, at every voxel of the box (the paper's synthetic protocol: nothing
+    /// to ignore, including space no scan can see, such as the inside and back of walls).
     GroundTruth(&'a TsdfVolume),
+    /// Complete ground truth at the voxels the scan target observed (the real-data protocol's
+    /// mask — unobserved target space excluded from every metric — with a noise-free reference).
+    GroundTruthWhereObserved(&'a TsdfVolume, &'a TsdfVolume),
 }
 
 impl Reference<'_> {
@@ -60,6 +64,10 @@ impl Reference<'_> {
                 _ => unsigned_distance(v, p, tau),
             },
             Reference::GroundTruth(v) => Some(unsigned_distance(v, p, tau).unwrap_or(tau)),
+            Reference::GroundTruthWhereObserved(v, target) => match target.get(p).known_state() {
+                KnownState::Unobserved => None,
+                _ => Some(unsigned_distance(v, p, tau).unwrap_or(tau)),
+            },
         }
     }
 }

@@ -49,8 +49,11 @@ pub struct SceneEval {
     pub seconds: f64,
     /// ℓ1 against the target scan, per method.
     pub vs_target: BTreeMap<String, DistanceMetrics>,
-    /// ℓ1 against the ground truth, per method (synthetic scenes).
+    /// ℓ1 against the ground truth where the target observed, per method (synthetic scenes).
     pub vs_ground_truth: BTreeMap<String, DistanceMetrics>,
+    /// ℓ1 against the ground truth over the whole box, per method (synthetic scenes).
+    #[serde(default)]
+    pub vs_ground_truth_all: BTreeMap<String, DistanceMetrics>,
     /// Surface metrics against the ground truth, per method (including the target scan).
     pub surface: BTreeMap<String, SurfaceMetrics>,
 }
@@ -120,6 +123,7 @@ pub fn evaluate_scene(
     let (lo, hi) = target_box(&target);
     let mut vs_target = BTreeMap::new();
     let mut vs_gt = BTreeMap::new();
+    let mut vs_gt_all = BTreeMap::new();
     let mesh = |v: &TsdfVolume| marching_cubes(v).map_err(|e| err(e.to_string()));
     let (mi, mp, mt) = (mesh(&input)?, mesh(pred)?, mesh(&target)?);
     let baseline = match poisson {
@@ -134,7 +138,11 @@ pub fn evaluate_scene(
         let f = |p: [i32; 3]| v.sdf(p);
         vs_target.insert(name.to_string(), distance_metrics(Reference::Scan(&target), &input, &f, lo, hi, tau));
         if let Some(g) = &gt {
-            vs_gt.insert(name.to_string(), distance_metrics(Reference::GroundTruth(g), &input, &f, lo, hi, tau));
+            vs_gt.insert(
+                name.to_string(),
+                distance_metrics(Reference::GroundTruthWhereObserved(g, &target), &input, &f, lo, hi, tau),
+            );
+            vs_gt_all.insert(name.to_string(), distance_metrics(Reference::GroundTruth(g), &input, &f, lo, hi, tau));
         }
     }
     let mut surface = BTreeMap::new();
@@ -169,6 +177,7 @@ pub fn evaluate_scene(
         seconds,
         vs_target,
         vs_ground_truth: vs_gt,
+        vs_ground_truth_all: vs_gt_all,
         surface,
     })
 }
@@ -195,13 +204,13 @@ pub fn summary_table(scenes: &[SceneEval], kind: &str) -> String {
         m.dedup();
         m
     };
-    let l1_table = |title: &str, get: &dyn Fn(&SceneEval) -> &BTreeMap<String, DistanceMetrics>| {
+    let l1_table = |title: &str, near: &str, get: &dyn Fn(&SceneEval) -> &BTreeMap<String, DistanceMetrics>| {
         let ms = methods(&|s: &SceneEval| get(s).keys().cloned().collect());
         if ms.is_empty() {
             return String::new();
         }
         let mut t = format!(
-            "ℓ1 against the {title} (voxel units, truncation 3; lower is better)\n\n| method | entire | unobserved | near {title} | near predicted |\n|---|---|---|---|---|\n"
+            "ℓ1 against the {title} (voxel units, truncation 3; lower is better)\n\n| method | entire | unobserved | near {near} | near predicted |\n|---|---|---|---|---|\n"
         );
         for m in ms {
             let col = |f: &dyn Fn(&DistanceMetrics) -> Option<f64>| mean(scenes.iter().map(|s| get(s).get(&m).and_then(f)));
@@ -216,8 +225,13 @@ pub fn summary_table(scenes: &[SceneEval], kind: &str) -> String {
         t.push('\n');
         t
     };
-    out.push_str(&l1_table("target", &|s| &s.vs_target));
-    out.push_str(&l1_table("ground truth", &|s| &s.vs_ground_truth));
+    out.push_str(&l1_table("target", "target", &|s| &s.vs_target));
+    out.push_str(&l1_table("ground truth, where the target observed", "ground truth", &|s| &s.vs_ground_truth));
+    out.push_str(&l1_table(
+        "ground truth, whole box (includes space no scan sees: inside and behind walls)",
+        "ground truth",
+        &|s| &s.vs_ground_truth_all,
+    ));
     let ms = methods(&|s: &SceneEval| s.surface.keys().cloned().collect());
     if !ms.is_empty() {
         out.push_str("Surfaces against the ground truth (voxel units; F-score and recall higher is better)\n\n| method | Chamfer-ℓ1 | accuracy | completeness | F@1 | F@2 | GT surface recovered (≤ 1 voxel) |\n|---|---|---|---|---|---|---|\n");
