@@ -7,6 +7,7 @@
 #   scripts/bench_completion.sh BUNDLE NAME=SCAN_DIR [NAME=SCAN_DIR ...]
 # e.g. scripts/bench_completion.sh models/default kitchen=../shared/data/7scenes-redkitchen \
 #        room=DATA/test/scene_0010/scan
+# A scan folder with a gravity-direction.txt (7-Scenes) is fused with --up from it.
 # Env: CHUNK="128" chunk sizes to run besides the whole scene; THREADS (default: all cores);
 #      CARGO_TARGET_DIR; TABLE_OUT=FILE.
 set -euo pipefail
@@ -34,7 +35,9 @@ for spec in "$@"; do
     [ "$mode" != whole ] && chunk=(--chunk "$mode")
     json=$OUT/$name-$mode.json
     echo "== $name ($mode)" >&2
-    "$bin" -q "${threads[@]}" complete "$scan" -m "$bundle" -o "$OUT/$name-$mode.glb" "${chunk[@]}" --summary-json "$json"
+    up=()
+    [ -f "$scan/gravity-direction.txt" ] && up=(--up "$scan/gravity-direction.txt")
+    "$bin" -q "${threads[@]}" complete "$scan" -m "$bundle" -o "$OUT/$name-$mode.glb" "${chunk[@]}" "${up[@]}" --summary-json "$json"
     summaries+=("$name=$mode=$json")
   done
 done
