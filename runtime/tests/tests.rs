@@ -17,5 +17,6 @@ mod mesh_sphere;
 mod readers;
 mod room_generator;
 mod sensor_model;
+mod shipped_model;
 mod sparse_conv;
 mod tsdf_file;
