@@ -103,7 +103,36 @@ enum Command {
         /// Octree depth of the Poisson baseline.
         #[arg(long, default_value_t = 9)]
         poisson_depth: u32,
+        /// Override the bundle's occupancy threshold on the logit.
+        #[arg(long, requires = "model", allow_negative_numbers = true)]
+        occupancy_threshold: Option<f32>,
         /// Output folder.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Choose a bundle's occupancy threshold on validation scenes: runs the bundle at each
+    /// threshold, writes calibration.md / calibration.json with the model's means per threshold,
+    /// and with --apply stores the best one in the bundle's manifest.
+    Calibrate {
+        /// The bundle folder.
+        #[arg(short, long)]
+        model: PathBuf,
+        /// A synthetic dataset (its `--split` scenes are used).
+        #[arg(long)]
+        data: PathBuf,
+        /// The split of `--data` (never the test split the numbers are reported on).
+        #[arg(long, default_value = "val")]
+        split: String,
+        /// Occupancy thresholds on the logit to try, comma-separated.
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true, default_value = "-1,-0.5,0,0.5,1,1.5,2,3")]
+        thresholds: Vec<f32>,
+        /// What to optimise: f-score1 (vs GT surface), chamfer (vs GT surface) or target-l1.
+        #[arg(long, default_value = "f-score1")]
+        objective: sgnn::eval::Objective,
+        /// Write the best threshold into the bundle's manifest.json (with the sweep's provenance).
+        #[arg(long)]
+        apply: bool,
+        /// Report folder.
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -231,6 +260,19 @@ fn train_config(config: Option<PathBuf>, preset: &str) -> anyhow::Result<sgnn::t
     Ok(config)
 }
 
+/// The scene folders (input.tsdf + target.tsdf) of `data/split`, sorted.
+fn split_scenes(data: &std::path::Path, split: &str) -> anyhow::Result<Vec<PathBuf>> {
+    let split_dir = data.join(split);
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&split_dir)
+        .with_context(|| split_dir.display().to_string())?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("input.tsdf").is_file() && p.join("target.tsdf").is_file())
+        .collect();
+    v.sort();
+    anyhow::ensure!(!v.is_empty(), "{}: no scenes (input.tsdf + target.tsdf)", split_dir.display());
+    Ok(v)
+}
+
 fn parse_resolution(s: &str) -> anyhow::Result<[u32; 2]> {
     let parts: Vec<u32> = s
         .split('x')
@@ -308,7 +350,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     .with_context(|| p.display().to_string())?;
             }
             if let Some(p) = &output {
-                let v = sgnn::runtime::bundle::predicted_volume(&volume, 3.0, scene.origin, &result)?;
+                let v = sgnn::runtime::bundle::predicted_volume(&volume, 3.0, 0.0, scene.origin, &result)?;
                 let src = serde_json::json!({ "input": input.display().to_string(), "checkpoint": checkpoint.display().to_string(), "step": state.step });
                 sgnn::runtime::tsdf::write_tsdf(p, &v, src)?;
             }
@@ -324,9 +366,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Eval { model, checkpoint, data, split, real, renders, poisson, poisson_depth, output } => {
+        Command::Eval { model, checkpoint, data, split, real, renders, poisson, poisson_depth, occupancy_threshold, output } => {
             let t0 = std::time::Instant::now();
-            let bundle = model.as_deref().map(sgnn::runtime::bundle::Bundle::load).transpose()?;
+            let mut bundle = model.as_deref().map(sgnn::runtime::bundle::Bundle::load).transpose()?;
+            if let (Some(b), Some(t)) = (&mut bundle, occupancy_threshold) {
+                anyhow::ensure!(t.is_finite(), "--occupancy-threshold {t}: must be a finite number");
+                b.manifest.occupancy_logit_threshold = t;
+            }
             let trained = checkpoint.as_deref().map(sgnn::export::load_trained).transpose()?;
             let completer = match (&bundle, &trained) {
                 (Some(b), _) => sgnn::eval::Completer::Bundle(b),
@@ -336,15 +382,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let model = model.or(checkpoint).unwrap_or_default();
             let mut dirs = Vec::new();
             if let Some(d) = &data {
-                let split_dir = d.join(&split);
-                let mut v: Vec<PathBuf> = std::fs::read_dir(&split_dir)
-                    .with_context(|| split_dir.display().to_string())?
-                    .filter_map(|e| e.ok().map(|e| e.path()))
-                    .filter(|p| p.join("input.tsdf").is_file() && p.join("target.tsdf").is_file())
-                    .collect();
-                v.sort();
-                anyhow::ensure!(!v.is_empty(), "{}: no scenes (input.tsdf + target.tsdf)", split_dir.display());
-                dirs.extend(v);
+                dirs.extend(split_scenes(d, &split)?);
             }
             dirs.extend(real.iter().cloned());
             anyhow::ensure!(!dirs.is_empty(), "nothing to evaluate: give --data and/or --real");
@@ -375,8 +413,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             bar.finish_and_clear();
             let seconds = t0.elapsed().as_secs_f64();
+            let pruning =
+                bundle.as_ref().map_or("logit > 0".to_string(), |b| format!("logit > {}", b.manifest.occupancy_logit_threshold));
             let mut md = format!(
-                "# Evaluation of {}\n\n{} scenes in {seconds:.1} s ({} threads). Protocol: `src/eval/distance_metrics.rs`.\n\n",
+                "# Evaluation of {}\n\n{} scenes in {seconds:.1} s ({} threads); occupancy {pruning}. Protocol: `src/eval/distance_metrics.rs`.\n\n",
                 model.display(),
                 results.len(),
                 rayon::current_num_threads()
@@ -386,11 +426,66 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             let p = output.join("summary.md");
             sgnn::runtime::atomic_write_bytes(&p, md.as_bytes()).with_context(|| p.display().to_string())?;
-            let summary = serde_json::json!({ "model": model.display().to_string(), "seconds": seconds, "scenes": results });
+            let threshold = bundle.as_ref().map_or(0.0, |b| b.manifest.occupancy_logit_threshold);
+            let summary = serde_json::json!({
+                "model": model.display().to_string(),
+                "occupancy_logit_threshold": threshold,
+                "seconds": seconds,
+                "scenes": results
+            });
             let p = output.join("summary.json");
             sgnn::runtime::atomic_write_bytes(&p, serde_json::to_string_pretty(&summary)?.as_bytes())
                 .with_context(|| p.display().to_string())?;
             println!("{md}");
+            Ok(())
+        }
+        Command::Calibrate { model, data, split, thresholds, objective, apply, output } => {
+            anyhow::ensure!(
+                split != "test",
+                "--split test: calibrating on the test split would tune on the numbers it reports; use the validation split"
+            );
+            let t0 = std::time::Instant::now();
+            let mut bundle = sgnn::runtime::bundle::Bundle::load(&model)?;
+            let dirs = split_scenes(&data, &split)?;
+            let bar = indicatif::ProgressBar::new(0).with_style(
+                indicatif::ProgressStyle::with_template("calibrating [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta} {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+            );
+            let cal = sgnn::eval::calibrate(&mut bundle, &dirs, &thresholds, objective, &bar)?;
+            bar.finish_and_clear();
+            let seconds = t0.elapsed().as_secs_f64();
+            std::fs::create_dir_all(&output).with_context(|| output.display().to_string())?;
+            let md = format!(
+                "# Occupancy threshold of {}\n\n{} `{split}` scenes of {}, {seconds:.1} s.\n\n{}",
+                model.display(),
+                dirs.len(),
+                data.display(),
+                sgnn::eval::calibration_table(&cal)
+            );
+            let p = output.join("calibration.md");
+            sgnn::runtime::atomic_write_bytes(&p, md.as_bytes()).with_context(|| p.display().to_string())?;
+            let p = output.join("calibration.json");
+            sgnn::runtime::atomic_write_bytes(&p, serde_json::to_string_pretty(&cal)?.as_bytes())
+                .with_context(|| p.display().to_string())?;
+            println!("{md}");
+            if apply {
+                let m = &mut bundle.manifest;
+                m.source.insert(
+                    "occupancy_calibration".into(),
+                    serde_json::json!({
+                        "data": data.display().to_string(),
+                        "split": split,
+                        "scenes": dirs.len(),
+                        "objective": cal.objective,
+                        "thresholds": thresholds,
+                    }),
+                );
+                let p = model.join("manifest.json");
+                let text = serde_json::to_string_pretty(m)?;
+                sgnn::runtime::atomic_write_bytes(&p, text.as_bytes()).with_context(|| p.display().to_string())?;
+                println!("wrote occupancy_logit_threshold {} into {}", cal.best, p.display());
+            }
             Ok(())
         }
         Command::Curves { run } => {

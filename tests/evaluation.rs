@@ -124,6 +124,55 @@ fn sgnn_eval_writes_tables_and_renders() {
     let o = std::process::Command::new(sgnn).arg("eval").arg("-m").arg(&bundle).arg("-o").arg(&out).output().expect("run");
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nothing to evaluate"));
 
+    // The occupancy threshold sweep: the threshold reaches every pruning step (a huge one keeps
+    // nothing, a very low one more than the default), the best is stored with --apply, and the
+    // test split is refused.
+    let copy = dir.0.join("calibrated");
+    std::fs::create_dir_all(&copy).expect("mkdir");
+    for f in ["manifest.json", "dense.onnx", "sparse.safetensors"] {
+        std::fs::copy(bundle.join(f), copy.join(f)).expect("copy bundle");
+    }
+    let calibrate = |split: &str, out: &std::path::Path| {
+        std::process::Command::new(sgnn)
+            .args(["calibrate", "--thresholds=-100,0,100", "--objective", "target-l1", "--apply", "--split", split, "-m"])
+            .arg(&copy)
+            .arg("--data")
+            .arg(&data)
+            .arg("-o")
+            .arg(out)
+            .output()
+            .expect("calibrate")
+    };
+    let o = calibrate("test", &dir.0.join("cal-test"));
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("test split"));
+    assert!(!dir.0.join("cal-test").exists());
+    let o = calibrate("val", &dir.0.join("cal"));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cal: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.0.join("cal/calibration.json")).expect("calibration.json")).expect("json");
+    let voxels: Vec<f64> =
+        cal["results"].as_array().expect("results").iter().map(|r| r["predicted_voxels"].as_f64().unwrap_or(-1.0)).collect();
+    assert_eq!(voxels.len(), 3);
+    assert!(voxels[0] >= voxels[1] && voxels[1] >= voxels[2] && voxels[0] > 0.0 && voxels[2] == 0.0, "{voxels:?}");
+    let best = cal["best"].as_f64().expect("best");
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(copy.join("manifest.json")).expect("manifest")).expect("json");
+    assert_eq!(manifest["occupancy_logit_threshold"].as_f64(), Some(best));
+    assert_eq!(manifest["source"]["occupancy_calibration"]["split"], "val");
+    assert!(std::fs::read_to_string(dir.0.join("cal/calibration.md")).expect("md").contains(&format!("**{best}**")));
+    let o = std::process::Command::new(sgnn)
+        .args(["eval", "--occupancy-threshold", "100", "--renders", "0", "-m"])
+        .arg(&copy)
+        .arg("--data")
+        .arg(&data)
+        .arg("-o")
+        .arg(dir.0.join("eval-100"))
+        .output()
+        .expect("eval");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(dir.0.join("eval-100/summary.md")).expect("summary.md");
+    assert!(md.contains("occupancy logit > 100"), "{md}");
+
     // A checkpoint through burn and its exported bundle through the runtime give the same metrics.
     let cfg = dir.0.join("tiny.json");
     std::fs::write(

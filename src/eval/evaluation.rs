@@ -47,6 +47,9 @@ pub struct SceneEval {
     pub input_sites: usize,
     /// Completion seconds (runtime, all stages).
     pub seconds: f64,
+    /// Voxels with a predicted distance.
+    #[serde(default)]
+    pub predicted_voxels: usize,
     /// ℓ1 against the target scan, per method.
     pub vs_target: BTreeMap<String, DistanceMetrics>,
     /// ℓ1 against the ground truth where the target observed, per method (synthetic scenes).
@@ -96,7 +99,7 @@ impl Completer<'_> {
                 let tau = self.truncation();
                 let scene = scene_input(input, *voxel, tau, 4usize << (model.levels() - 1)).map_err(|e| e.to_string())?;
                 let result = model.predict_scene(&scene).map_err(|e| e.to_string())?;
-                let v = predicted_volume(input, tau, scene.origin, &result).map_err(|e| e.to_string())?;
+                let v = predicted_volume(input, tau, 0.0, scene.origin, &result).map_err(|e| e.to_string())?;
                 Ok((v, scene.sites.len()))
             }
         }
@@ -175,6 +178,7 @@ pub fn evaluate_scene(
         kind: if gt.is_some() { "synthetic".into() } else { "real".into() },
         input_sites,
         seconds,
+        predicted_voxels: pred.stats().fused_voxels,
         vs_target,
         vs_ground_truth: vs_gt,
         vs_ground_truth_all: vs_gt_all,

@@ -1,11 +1,13 @@
 //! Evaluation: the paper's ℓ1 metrics, surface metrics against ground truth, per-scene results
 //! and summary tables.
 
+mod calibration;
 mod distance_metrics;
 mod evaluation;
 mod poisson_baseline;
 mod surface_metrics;
 
+pub use calibration::{CalibrateError, Calibration, Objective, ThresholdResult, calibrate, calibration_table, threshold_result};
 pub use distance_metrics::{DistanceMetrics, Reference, distance_metrics, unsigned_distance};
 pub use evaluation::{Completer, EvalError, SceneEval, evaluate_scene, summary_table};
 pub use poisson_baseline::PoissonBaseline;

@@ -21,8 +21,8 @@ impl Sgnn {
         let run = vec![true; self.levels() + 1];
         let t = std::time::Instant::now();
         // Whole scenes are not capped (as exported bundles are not).
-        let out =
-            self.forward_with_pruning(&input, 1, scene.dims, &run, &maps, &mut |_, l| sgnn_runtime::bundle::keep_rows(l, 0))?;
+        let out = self
+            .forward_with_pruning(&input, 1, scene.dims, &run, &maps, &mut |_, l| sgnn_runtime::bundle::keep_rows(l, 0.0, 0))?;
         let scale = 1usize << (self.levels() - 1);
         let levels = out
             .levels

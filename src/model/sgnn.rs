@@ -167,7 +167,7 @@ impl Sgnn {
     /// The rows to keep: logit > 0, at most `max_sites` (highest logits), in row order (the
     /// runtime's [`keep_rows`], shared with inference).
     pub fn keep(&self, logits: &[f32]) -> Vec<u32> {
-        keep_rows(logits, self.max_sites)
+        keep_rows(logits, 0.0, self.max_sites)
     }
 
     /// At most this many sites survive pruning per level.

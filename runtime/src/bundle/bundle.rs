@@ -61,6 +61,12 @@ impl Bundle {
         if manifest.version != BUNDLE_VERSION {
             return Err(invalid(&mpath, format!("version {}, this runtime reads version {BUNDLE_VERSION}", manifest.version)));
         }
+        if !manifest.occupancy_logit_threshold.is_finite() {
+            return Err(invalid(
+                &mpath,
+                format!("occupancy_logit_threshold {} is not a finite number", manifest.occupancy_logit_threshold),
+            ));
+        }
         let mut files = HashMap::new();
         for f in &manifest.files {
             let p = dir.join(&f.name);

@@ -44,7 +44,7 @@ pub fn complete_volume_chunked(bundle: &Bundle, input: &TsdfVolume, chunk: usize
     let scene = scene_input(input, m.voxel_size_m, tau, bundle.size_multiple())?;
     let (lo, dims, n) = (scene.origin, scene.dims, scene.sites.len());
     let result = bundle.execute_chunked(scene.sites, scene.tsdf, dims, chunk)?;
-    let volume = predicted_volume(input, tau, lo, &result)?;
+    let volume = predicted_volume(input, tau, bundle.manifest.occupancy_logit_threshold, lo, &result)?;
     Ok(Completion { volume, origin: lo, dims, input_sites: n, result })
 }
 

@@ -99,18 +99,25 @@ pub fn complete_volume(bundle: &Bundle, input: &TsdfVolume) -> Result<Completion
     let (lo, dims) = (scene.origin, scene.dims);
     let input_sites = scene.sites.len();
     let result = bundle.execute(scene.sites, scene.tsdf, dims)?;
-    let volume = predicted_volume(input, tau, lo, &result)?;
+    let volume = predicted_volume(input, tau, m.occupancy_logit_threshold, lo, &result)?;
     Ok(Completion { volume, origin: lo, dims, input_sites, result })
 }
 
 /// The predicted TSDF as a volume on `input`'s grid: the final distances (or, without a surface
-/// stage, the last level's occupied sites and distances), clamped to ±τ.
-pub fn predicted_volume(input: &TsdfVolume, tau: f32, lo: [i32; 3], result: &PlanResult) -> Result<TsdfVolume, CompleteError> {
+/// stage, the last level's sites with an occupancy logit above `threshold` and their distances),
+/// clamped to ±τ.
+pub fn predicted_volume(
+    input: &TsdfVolume,
+    tau: f32,
+    threshold: f32,
+    lo: [i32; 3],
+    result: &PlanResult,
+) -> Result<TsdfVolume, CompleteError> {
     let mut volume = TsdfVolume::new(*input.grid(), tau);
     let (set, sdf) = match (&result.surface, result.levels.last()) {
         (Some((set, sdf)), _) => (set.clone(), sdf.clone()),
         (None, Some(level)) => {
-            let rows = super::keep_rows(&level.occ, usize::MAX);
+            let rows = super::keep_rows(&level.occ, threshold, 0);
             (std::sync::Arc::new(level.set.select(&rows)), rows.iter().map(|&r| level.sdf[r as usize]).collect())
         }
         (None, None) => (std::sync::Arc::new(crate::sparse::CoordSet::new(vec![], 1).map_err(ExecuteError::from)?), vec![]),

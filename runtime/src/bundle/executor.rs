@@ -10,10 +10,11 @@ use crate::sparse::{
     CacheStats, ConvWeights, Coord, CoordError, CoordSet, KernelMapCache, Linear, RowMap, concat_skip, conv_forward, gather_rows,
 };
 
-/// The rows to keep: `logit > 0`, at most `max` (highest logits first, ties by row; 0 = no
-/// limit), returned in row order. The one pruning rule of training and inference.
-pub fn keep_rows(logits: &[f32], max: usize) -> Vec<u32> {
-    let mut rows: Vec<u32> = (0..logits.len() as u32).filter(|&r| logits[r as usize] > 0.0).collect();
+/// The rows to keep: `logit > threshold`, at most `max` (highest logits first, ties by row; 0 =
+/// no limit), returned in row order. The one pruning rule of training (threshold 0, SG-NN's
+/// probability 0.5) and inference (the bundle's `occupancy_logit_threshold`).
+pub fn keep_rows(logits: &[f32], threshold: f32, max: usize) -> Vec<u32> {
+    let mut rows: Vec<u32> = (0..logits.len() as u32).filter(|&r| logits[r as usize] > threshold).collect();
     if max > 0 && rows.len() > max {
         rows.sort_by(|&a, &b| logits[b as usize].total_cmp(&logits[a as usize]).then(a.cmp(&b)));
         rows.truncate(max);
@@ -264,7 +265,7 @@ impl Bundle {
                         Some(Reg::Dense { data, .. }) => data.clone(),
                         _ => return Err(err(format!("{logits:?} is not a dense register"))),
                     };
-                    let kept = keep_rows(&occ, m.max_sites);
+                    let kept = keep_rows(&occ, m.occupancy_logit_threshold, m.max_sites);
                     let sites: Vec<Coord> = kept
                         .iter()
                         .map(|&cell| {
@@ -298,7 +299,7 @@ impl Bundle {
                 PlanOp::Prune { logits, input, output } => {
                     let (_, _, l) = sparse(regs, logits)?;
                     let (set, c, x) = sparse(regs, input)?;
-                    let kept = keep_rows(&l, m.max_sites);
+                    let kept = keep_rows(&l, m.occupancy_logit_threshold, m.max_sites);
                     let mut data = Vec::with_capacity(kept.len() * c);
                     for &r in &kept {
                         data.extend_from_slice(&x[r as usize * c..(r as usize + 1) * c]);

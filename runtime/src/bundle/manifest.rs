@@ -133,7 +133,7 @@ pub enum PlanOp {
         /// Output registers: occupancy, distance, features (dense).
         outputs: [String; 3],
     },
-    /// Sparsify the dense prediction: cells with logit > 0 (at most `max_sites`, highest
+    /// Sparsify the dense prediction: cells with logit > the manifest's occupancy threshold (at most `max_sites`, highest
     /// first) become sites; their features are the channels of `inputs`, concatenated.
     Sparsify {
         /// Dense occupancy logits.
@@ -145,7 +145,7 @@ pub enum PlanOp {
         /// Tensor stride of the new set.
         stride: u32,
     },
-    /// Keep the rows of `input` whose `logits` > 0 (at most `max_sites`, highest first).
+    /// Keep the rows of `input` whose `logits` > the occupancy threshold (at most `max_sites`, highest first).
     Prune {
         /// One-channel logits on the same sites.
         logits: String,
@@ -215,7 +215,8 @@ pub struct Manifest {
     pub encoder_widths: Vec<usize>,
     /// Refinement feature width.
     pub refine_dim: usize,
-    /// Occupancy threshold on the logit (SG-NN: 0, i.e. probability 0.5).
+    /// Occupancy threshold on the logit, applied by every `Sparsify` and `Prune` (SG-NN and
+    /// training: 0, i.e. probability 0.5; `sgnn calibrate` chooses one on validation scenes).
     pub occupancy_logit_threshold: f32,
     /// At most this many sites survive pruning per level (0 = no limit; exported bundles have
     /// none: the training cap is per crop batch, a whole scene is larger).

@@ -66,6 +66,10 @@ pub struct CompleteArgs {
     /// of the model's size multiple). Default: the whole scene in one pass.
     #[arg(long)]
     pub chunk: Option<usize>,
+    /// Occupancy threshold on the logit for pruning (default: the bundle's
+    /// `occupancy_logit_threshold`; higher keeps less, 0 is probability 0.5).
+    #[arg(long, allow_negative_numbers = true)]
+    pub occupancy_threshold: Option<f32>,
     /// Add per-vertex glTF attributes `_CONFIDENCE` (occupancy probability) and `_OBSERVED`
     /// (1 = seen in the input, 0 = completed).
     #[arg(long)]
@@ -222,4 +226,7 @@ pub struct DemoArgs {
     /// With --model: add the per-vertex `_CONFIDENCE` and `_OBSERVED` glTF attributes.
     #[arg(long, requires = "model")]
     pub attributes: bool,
+    /// With --model: the occupancy threshold on the logit (default: the bundle's).
+    #[arg(long, requires = "model", allow_negative_numbers = true)]
+    pub occupancy_threshold: Option<f32>,
 }

@@ -21,7 +21,11 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         check_output(p, &["tsdf"])?;
     }
     let t = Instant::now();
-    let bundle = Bundle::load(&a.model).with_context(|| format!("loading the model {}", a.model.display()))?;
+    let mut bundle = Bundle::load(&a.model).with_context(|| format!("loading the model {}", a.model.display()))?;
+    if let Some(t) = a.occupancy_threshold {
+        anyhow::ensure!(t.is_finite(), "--occupancy-threshold {t}: must be a finite number");
+        bundle.manifest.occupancy_logit_threshold = t;
+    }
     let seconds_load_model = t.elapsed().as_secs_f64();
     let m = &bundle.manifest;
     let t = Instant::now();
@@ -71,7 +75,16 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let surface = r.surface.as_ref().map_or(0, |(s, _)| s.len());
     let mut rows = vec![
         ("input", source.clone()),
-        ("model", format!("{} ({} levels, {} m voxels)", a.model.display(), m.levels, m.voxel_size_m)),
+        (
+            "model",
+            format!(
+                "{} ({} levels, {} m voxels, occupancy logit > {})",
+                a.model.display(),
+                m.levels,
+                m.voxel_size_m,
+                m.occupancy_logit_threshold
+            ),
+        ),
         (
             "grid",
             format!(
@@ -112,6 +125,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "dims": done.dims,
             "origin": done.origin,
             "input_sites": done.input_sites,
+            "occupancy_logit_threshold": m.occupancy_logit_threshold,
             "levels": r.levels.iter().map(|l| json!({"level": l.level, "candidates": l.set.len()})).collect::<Vec<_>>(),
             "predicted_voxels": surface,
             "triangles": mesh.triangle_count(),

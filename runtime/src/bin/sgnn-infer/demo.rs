@@ -32,7 +32,11 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
     let mut params = fusion_params(&a.fusion)?;
     let bundle = match &a.model {
         Some(m) => {
-            let b = Bundle::load(m).with_context(|| format!("loading the model {}", m.display()))?;
+            let mut b = Bundle::load(m).with_context(|| format!("loading the model {}", m.display()))?;
+            if let Some(t) = a.occupancy_threshold {
+                anyhow::ensure!(t.is_finite(), "--occupancy-threshold {t}: must be a finite number");
+                b.manifest.occupancy_logit_threshold = t;
+            }
             params.voxel_size = b.manifest.voxel_size_m;
             params.truncation_voxels = b.manifest.truncation_voxels;
             params.validate()?;
