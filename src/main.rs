@@ -126,8 +126,10 @@ enum Command {
         /// Occupancy thresholds on the logit to try, comma-separated.
         #[arg(long, value_delimiter = ',', allow_negative_numbers = true, default_value = "-1,-0.5,0,0.5,1,1.5,2,3")]
         thresholds: Vec<f32>,
-        /// What to optimise: f-score1 (vs GT surface), chamfer (vs GT surface) or target-l1.
-        #[arg(long, default_value = "f-score1")]
+        /// What to optimise: chamfer (Chamfer-ℓ1 vs the GT surface: accuracy and completeness
+        /// weighed equally), f-score1 (F@1 vs the GT surface; favours precision) or target-l1
+        /// (ℓ1 vs the target scans; blind where no target observed).
+        #[arg(long, default_value = "chamfer")]
         objective: sgnn::eval::Objective,
         /// Write the best threshold into the bundle's manifest.json (with the sweep's provenance).
         #[arg(long)]

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use indicatif::ProgressBar;
 use sgnn_runtime::bundle::Bundle;
 
-use super::{Completer, DistanceMetrics, EvalError, SceneEval, SurfaceMetrics, evaluate_scene};
+use super::{Completer, DistanceMetrics, EvalError, SceneData, SceneEval, SurfaceMetrics};
 
 /// What the sweep maximises or minimises.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -37,6 +37,16 @@ impl std::str::FromStr for Objective {
             "target-l1" => Ok(Objective::TargetL1),
             _ => Err(format!("unknown objective {s:?}: one of f-score1, chamfer, target-l1")),
         }
+    }
+}
+
+impl std::fmt::Display for Objective {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Objective::FScore1 => "f-score1 (F@1 vs the GT surface, higher is better)",
+            Objective::Chamfer => "chamfer (Chamfer-ℓ1 vs the GT surface, lower is better)",
+            Objective::TargetL1 => "target-l1 (ℓ1 vs the target, entire volume, lower is better)",
+        })
     }
 }
 
@@ -140,8 +150,9 @@ pub enum CalibrateError {
     Eval(#[from] EvalError),
 }
 
-/// Runs `bundle` on every scene at every threshold (the progress bar counts scene runs) and
-/// picks the best on `objective`; leaves the bundle at the best threshold.
+/// Runs `bundle` on every scene at every threshold (each scene is read and meshed once; the
+/// progress bar counts network runs) and picks the best on `objective`; leaves the bundle at the
+/// best threshold (at its own if the sweep fails).
 pub fn calibrate(
     bundle: &mut Bundle,
     scenes: &[PathBuf],
@@ -157,19 +168,19 @@ pub fn calibrate(
     }
     bar.set_length((scenes.len() * thresholds.len()) as u64);
     let original = bundle.manifest.occupancy_logit_threshold;
-    let mut results = Vec::new();
-    for &t in thresholds {
-        bundle.manifest.occupancy_logit_threshold = t;
-        let mut evals = Vec::new();
-        for dir in scenes {
-            bar.set_message(format!("logit > {t}: {}", dir.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()));
-            let e = evaluate_scene(&Completer::Bundle(bundle), dir, None, None);
-            let e = e.inspect_err(|_| bundle.manifest.occupancy_logit_threshold = original)?;
-            evals.push(e);
+    let mut evals: Vec<Vec<SceneEval>> = vec![Vec::new(); thresholds.len()];
+    for dir in scenes {
+        let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let scene = SceneData::load(dir).inspect_err(|_| bundle.manifest.occupancy_logit_threshold = original)?;
+        for (&t, out) in thresholds.iter().zip(&mut evals) {
+            bar.set_message(format!("{name}: logit > {t}"));
+            bundle.manifest.occupancy_logit_threshold = t;
+            let e = scene.evaluate_model(&Completer::Bundle(bundle));
+            out.push(e.inspect_err(|_| bundle.manifest.occupancy_logit_threshold = original)?.0);
             bar.inc(1);
         }
-        results.push(threshold_result(t, &evals));
     }
+    let results: Vec<ThresholdResult> = thresholds.iter().zip(&evals).map(|(&t, e)| threshold_result(t, e)).collect();
     let sign = if objective.higher_is_better() { 1.0 } else { -1.0 };
     let best = results
         .iter()
@@ -179,7 +190,7 @@ pub fn calibrate(
         .ok_or_else(|| {
             bundle.manifest.occupancy_logit_threshold = original;
             CalibrateError::Arguments(format!(
-                "the scenes cannot measure {objective:?} (surface objectives need ground truth: synthetic scenes)"
+                "the scenes cannot measure {objective} (surface objectives need ground truth: synthetic scenes)"
             ))
         })?;
     bundle.manifest.occupancy_logit_threshold = best;
@@ -191,7 +202,7 @@ pub fn calibrate(
 pub fn calibration_table(c: &Calibration) -> String {
     let f = |v: Option<f64>| v.map_or("–".into(), |x| format!("{x:.3}"));
     let mut out = format!(
-        "Occupancy threshold sweep over {} scenes; objective {:?}; best: logit > {}\n\n\
+        "Occupancy threshold sweep over {} scenes; objective {}; best: logit > {}\n\n\
          | logit > | ℓ1 vs target: entire | unobserved | near target | near predicted | ℓ1 vs GT, whole box: entire | unobserved \
          | Chamfer-ℓ1 | accuracy | completeness | F@1 | GT surface recovered | predicted voxels |\n\
          |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",

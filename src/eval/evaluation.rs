@@ -10,7 +10,7 @@ use sgnn_runtime::bundle::{Bundle, complete_volume, predicted_volume, scene_inpu
 
 use crate::model::Sgnn;
 use sgnn_runtime::fusion::{BLOCK_SIZE, TsdfVolume};
-use sgnn_runtime::mesh::{View, marching_cubes, render_panels};
+use sgnn_runtime::mesh::{TriMesh, View, marching_cubes, render_panels};
 use sgnn_runtime::tsdf::read_tsdf;
 
 use super::{DistanceMetrics, PoissonBaseline, Reference, SurfaceMetrics, distance_metrics, surface_metrics};
@@ -106,84 +106,117 @@ impl Completer<'_> {
     }
 }
 
+/// A scene folder loaded for evaluation: `input.tsdf`, `target.tsdf`, optional `gt.tsdf`, the
+/// evaluated box (the target's blocks) and the meshes every method is compared against.
+pub struct SceneData {
+    /// The folder.
+    pub dir: PathBuf,
+    /// The input scan.
+    pub input: TsdfVolume,
+    /// The target scan.
+    pub target: TsdfVolume,
+    /// The complete ground truth (synthetic scenes).
+    pub gt: Option<TsdfVolume>,
+    /// Marching-cubes meshes of the input, the target and the ground truth.
+    pub meshes: (TriMesh, TriMesh, Option<TriMesh>),
+    lo: [i32; 3],
+    hi: [i32; 3],
+}
+
+impl SceneData {
+    /// Reads and meshes the scene folder `dir`.
+    pub fn load(dir: &Path) -> Result<SceneData, EvalError> {
+        let err = |what: String| EvalError::Scene { path: dir.into(), what };
+        let read = |name: &str| read_tsdf(&dir.join(name)).map(|f| f.volume).map_err(|e| err(e.to_string()));
+        let (input, target) = (read("input.tsdf")?, read("target.tsdf")?);
+        let gt = if dir.join("gt.tsdf").is_file() { Some(read("gt.tsdf")?) } else { None };
+        let mesh = |v: &TsdfVolume| marching_cubes(v).map_err(|e| err(e.to_string()));
+        let meshes = (mesh(&input)?, mesh(&target)?, gt.as_ref().map(mesh).transpose()?);
+        let (lo, hi) = target_box(&target);
+        Ok(SceneData { dir: dir.into(), input, target, gt, meshes, lo, hi })
+    }
+
+    fn err(&self, what: String) -> EvalError {
+        EvalError::Scene { path: self.dir.clone(), what }
+    }
+
+    /// An empty result for this scene (no method scored yet).
+    fn result(&self, input_sites: usize, seconds: f64) -> SceneEval {
+        SceneEval {
+            scene: self.dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+            kind: if self.gt.is_some() { "synthetic".into() } else { "real".into() },
+            input_sites,
+            seconds,
+            predicted_voxels: 0,
+            vs_target: BTreeMap::new(),
+            vs_ground_truth: BTreeMap::new(),
+            vs_ground_truth_all: BTreeMap::new(),
+            surface: BTreeMap::new(),
+        }
+    }
+
+    /// Scores the distance field `v` (truncation `tau`) and its mesh as method `name`.
+    fn score(&self, name: &str, v: &TsdfVolume, mesh: Option<&TriMesh>, tau: f32, out: &mut SceneEval) {
+        let f = |p: [i32; 3]| v.sdf(p);
+        let (input, target, lo, hi) = (&self.input, &self.target, self.lo, self.hi);
+        out.vs_target.insert(name.into(), distance_metrics(Reference::Scan(target), input, &f, lo, hi, tau));
+        if let Some(g) = &self.gt {
+            let where_observed = distance_metrics(Reference::GroundTruthWhereObserved(g, target), input, &f, lo, hi, tau);
+            out.vs_ground_truth.insert(name.into(), where_observed);
+            out.vs_ground_truth_all.insert(name.into(), distance_metrics(Reference::GroundTruth(g), input, &f, lo, hi, tau));
+        }
+        self.score_surface(name, mesh, out);
+    }
+
+    fn score_surface(&self, name: &str, mesh: Option<&TriMesh>, out: &mut SceneEval) {
+        if let (Some(m), Some(mg)) = (mesh, &self.meshes.2)
+            && let Some(s) = surface_metrics(m, mg, self.target.grid().voxel_size)
+        {
+            out.surface.insert(name.into(), s);
+        }
+    }
+
+    /// Completes the input with `completer` and scores only the model (`sgnn`).
+    pub fn evaluate_model(&self, completer: &Completer<'_>) -> Result<(SceneEval, TsdfVolume, TriMesh), EvalError> {
+        let t = Instant::now();
+        let (pred, input_sites) = completer.complete(&self.input).map_err(|e| self.err(e))?;
+        let mut out = self.result(input_sites, t.elapsed().as_secs_f64());
+        out.predicted_voxels = pred.stats().fused_voxels;
+        let mp = marching_cubes(&pred).map_err(|e| self.err(e.to_string()))?;
+        self.score("sgnn", &pred, Some(&mp), completer.truncation(), &mut out);
+        Ok((out, pred, mp))
+    }
+}
+
 /// Evaluates a model on the scene folder `dir` (`input.tsdf`, `target.tsdf`, optional
-/// `gt.tsdf`); writes a render to `render` if given.
+/// `gt.tsdf`) against the input scan (and Poisson, if given) as baselines; writes a render to
+/// `render` if given.
 pub fn evaluate_scene(
     completer: &Completer<'_>,
     dir: &Path,
     render: Option<&Path>,
     poisson: Option<(&PoissonBaseline, &Path)>,
 ) -> Result<SceneEval, EvalError> {
-    let err = |what: String| EvalError::Scene { path: dir.into(), what };
-    let read = |name: &str| read_tsdf(&dir.join(name)).map(|f| f.volume).map_err(|e| err(e.to_string()));
-    let (input, target) = (read("input.tsdf")?, read("target.tsdf")?);
-    let gt = if dir.join("gt.tsdf").is_file() { Some(read("gt.tsdf")?) } else { None };
+    let scene = SceneData::load(dir)?;
     let tau = completer.truncation();
-    let t = Instant::now();
-    let (pred, input_sites) = completer.complete(&input).map_err(err)?;
-    let seconds = t.elapsed().as_secs_f64();
-    let pred = &pred;
-    let (lo, hi) = target_box(&target);
-    let mut vs_target = BTreeMap::new();
-    let mut vs_gt = BTreeMap::new();
-    let mut vs_gt_all = BTreeMap::new();
-    let mesh = |v: &TsdfVolume| marching_cubes(v).map_err(|e| err(e.to_string()));
-    let (mi, mp, mt) = (mesh(&input)?, mesh(pred)?, mesh(&target)?);
-    let baseline = match poisson {
-        Some((p, work)) => Some(p.run(&mi, *input.grid(), tau, lo, hi, work).map_err(err)?),
-        None => None,
-    };
-    let mut methods: Vec<(&str, &TsdfVolume)> = vec![("input", &input), ("sgnn", pred)];
-    if let Some((_, v)) = &baseline {
-        methods.push(("poisson", v));
-    }
-    for (name, v) in methods {
-        let f = |p: [i32; 3]| v.sdf(p);
-        vs_target.insert(name.to_string(), distance_metrics(Reference::Scan(&target), &input, &f, lo, hi, tau));
-        if let Some(g) = &gt {
-            vs_gt.insert(
-                name.to_string(),
-                distance_metrics(Reference::GroundTruthWhereObserved(g, &target), &input, &f, lo, hi, tau),
-            );
-            vs_gt_all.insert(name.to_string(), distance_metrics(Reference::GroundTruth(g), &input, &f, lo, hi, tau));
-        }
-    }
-    let mut surface = BTreeMap::new();
-    let mg = gt.as_ref().map(mesh).transpose()?;
-    if let Some(mg) = &mg {
-        let vs = target.grid().voxel_size;
-        let mut meshes = vec![("input", &mi), ("target", &mt), ("sgnn", &mp)];
-        if let Some((m, _)) = &baseline {
-            meshes.push(("poisson", m));
-        }
-        for (name, m) in meshes {
-            if let Some(s) = surface_metrics(m, mg, vs) {
-                surface.insert(name.to_string(), s);
-            }
-        }
+    let (mut out, _, mp) = scene.evaluate_model(completer)?;
+    let (mi, mt, mg) = (&scene.meshes.0, &scene.meshes.1, scene.meshes.2.as_ref());
+    scene.score("input", &scene.input, Some(mi), tau, &mut out);
+    scene.score_surface("target", Some(mt), &mut out);
+    if let Some((p, work)) = poisson {
+        let (m, v) = p.run(mi, *scene.input.grid(), tau, scene.lo, scene.hi, work).map_err(|e| scene.err(e))?;
+        scene.score("poisson", &v, Some(&m), tau, &mut out);
     }
     if let Some(path) = render {
-        let mut meshes = vec![&mi, &mp, &mt];
-        if let Some(g) = &mg {
-            meshes.push(g);
-        }
+        let mut meshes = vec![mi, &mp, mt];
+        meshes.extend(mg);
         let tints = [[170, 190, 220], [225, 205, 160], [170, 215, 170], [230, 175, 180]];
         if let Some(img) = render_panels(&meshes, &tints, &[View::TopDown, View::Oblique], (360, 270)) {
-            let bytes = img.to_png().map_err(|e| err(e.to_string()))?;
+            let bytes = img.to_png().map_err(|e| scene.err(e.to_string()))?;
             sgnn_runtime::atomic_write_bytes(path, &bytes).map_err(|source| EvalError::Io { path: path.into(), source })?;
         }
     }
-    Ok(SceneEval {
-        scene: dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
-        kind: if gt.is_some() { "synthetic".into() } else { "real".into() },
-        input_sites,
-        seconds,
-        predicted_voxels: pred.stats().fused_voxels,
-        vs_target,
-        vs_ground_truth: vs_gt,
-        vs_ground_truth_all: vs_gt_all,
-        surface,
-    })
+    Ok(out)
 }
 
 fn mean(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {

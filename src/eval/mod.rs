@@ -9,6 +9,6 @@ mod surface_metrics;
 
 pub use calibration::{CalibrateError, Calibration, Objective, ThresholdResult, calibrate, calibration_table, threshold_result};
 pub use distance_metrics::{DistanceMetrics, Reference, distance_metrics, unsigned_distance};
-pub use evaluation::{Completer, EvalError, SceneEval, evaluate_scene, summary_table};
+pub use evaluation::{Completer, EvalError, SceneData, SceneEval, evaluate_scene, summary_table};
 pub use poisson_baseline::PoissonBaseline;
 pub use surface_metrics::{MAX_DISTANCE_VOXELS, SurfaceMetrics, surface_metrics};

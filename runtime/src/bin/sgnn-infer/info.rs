@@ -36,6 +36,14 @@ fn bundle_info(a: &InfoArgs) -> anyhow::Result<()> {
         ("voxel size", format!("{} m, truncation {} voxels, axes {}", m.voxel_size_m, m.truncation_voxels, m.axis_order)),
         ("network", format!("{} levels, encoder widths {:?}, refinement width {}", m.levels, m.encoder_widths, m.refine_dim)),
         (
+            "pruning",
+            format!(
+                "occupancy logit > {}{}",
+                m.occupancy_logit_threshold,
+                if m.source.contains_key("occupancy_calibration") { " (calibrated: sgnn calibrate)" } else { "" }
+            ),
+        ),
+        (
             "plan",
             format!(
                 "{} ops ({} convolutions, {} affines, {} linear heads)",
