@@ -45,3 +45,9 @@ PY
   fi
   echo "== $name: $runs/$name/eval/summary.md"
 done
+rows=()
+for name in default ablation-no-masking ablation-crop-holes ablation-levels3 ablation-ground-truth ablation-original-weight; do
+  [ -f "$runs/$name/eval/summary.json" ] && rows+=("$name=$runs/$name/eval")
+done
+python3 scripts/ablation_table.py "${rows[@]}" > "$runs/summary.md.tmp" && mv "$runs/summary.md.tmp" "$runs/summary.md"
+echo "wrote $runs/summary.md"
