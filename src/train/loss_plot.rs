@@ -4,15 +4,15 @@
 //! average) and validation loss (red). Right panel: occupancy IoU per level (0 … 1) on the
 //! validation crops, one colour per level (blue = the dense 1/8 level, then green, orange,
 //! purple towards full resolution); dashed grid lines every 0.25. Vertical grey lines mark
-//! where each level entered.
+//! where each level entered. Labels are drawn with a built-in pixel font.
 
 use std::path::Path;
 
 use super::MetricsLine;
+use super::pixel_font::{GLYPH, text_pixels, text_width};
 
 const W: usize = 1000;
-const H: usize = 400;
-const PAD: usize = 30;
+const H: usize = 420;
 const LEVEL_COLOURS: [[u8; 3]; 6] =
     [[31, 119, 180], [44, 160, 44], [255, 127, 14], [148, 103, 189], [140, 86, 75], [227, 119, 194]];
 
@@ -29,6 +29,14 @@ impl Canvas {
         if x >= 0 && y >= 0 && (x as usize) < W && (y as usize) < H {
             let i = (y as usize * W + x as usize) * 3;
             self.px[i..i + 3].copy_from_slice(&c);
+        }
+    }
+
+    /// Draws `text` with its top-left corner at `(x, y)` (right-aligned at `x` if `right`).
+    fn text(&mut self, x: f64, y: f64, text: &str, scale: usize, c: [u8; 3], right: bool) {
+        let x0 = if right { x - text_width(text, scale) as f64 } else { x };
+        for (dx, dy) in text_pixels(text, scale) {
+            self.dot(x0.round() as i64 + dx as i64, y.round() as i64 + dy as i64, c);
         }
     }
 
@@ -66,21 +74,44 @@ impl Panel {
 /// `level_iterations`) as PNG bytes.
 pub fn render_curves(metrics: &[MetricsLine], total: usize, level_iterations: usize, levels: usize) -> Vec<u8> {
     let mut c = Canvas::new();
-    let half = W as f64 / 2.0;
-    let left = Panel { x0: PAD as f64, x1: half - PAD as f64 / 2.0, y0: PAD as f64, y1: (H - PAD) as f64 };
-    let right = Panel { x0: half + PAD as f64 / 2.0, x1: (W - PAD) as f64, y0: PAD as f64, y1: (H - PAD) as f64 };
+    let (ink, grey) = ([0, 0, 0], [90, 90, 90]);
+    let (top, bottom) = (62.0, (H - 48) as f64);
+    let left = Panel { x0: 58.0, x1: 470.0, y0: top, y1: bottom };
+    let right = Panel { x0: 568.0, x1: (W - 20) as f64, y0: top, y1: bottom };
     let total = total.max(1) as f64;
+    let tick_y = bottom + 6.0;
     for p in [left, right] {
+        c.text(p.x0, tick_y, "0", 1, grey, false);
+        c.text(p.x1, tick_y, &total.to_string(), 1, grey, true);
         for h in 1..=levels {
-            let x = p.at((h * level_iterations) as f64 / total, 0.0).0;
-            if x < p.x1 {
+            let step = h * level_iterations;
+            let x = p.at(step as f64 / total, 0.0).0;
+            if x < p.x1 - 30.0 {
                 c.line((x, p.y0), (x, p.y1), [210, 210, 210]);
+                c.text(x - text_width(&step.to_string(), 1) as f64 / 2.0, tick_y, &step.to_string(), 1, grey, false);
             }
         }
         p.frame(&mut c);
+        let label = "iteration";
+        c.text((p.x0 + p.x1) / 2.0 - text_width(label, 2) as f64 / 2.0, tick_y + 14.0, label, 2, ink, false);
     }
-    for q in [0.25, 0.5, 0.75, 1.0] {
+    c.text(left.x0, 8.0, "loss (log scale)", 2, ink, false);
+    c.text(left.x0, 30.0, "grey: per iteration", 1, [150, 150, 150], false);
+    c.text(left.x0 + 126.0, 30.0, "black: mean of 50", 1, ink, false);
+    c.text(left.x0 + 240.0, 30.0, "red: validation", 1, [214, 39, 40], false);
+    c.text(right.x0, 8.0, "validation occupancy IoU", 2, ink, false);
+    let mut x = right.x0;
+    for level in 0..levels {
+        let label = if level == 0 { "level 0 (dense)".to_string() } else { format!("level {level}") };
+        c.text(x, 30.0, &label, 1, LEVEL_COLOURS[level % LEVEL_COLOURS.len()], false);
+        x += (text_width(&label, 1) + 4 * GLYPH.2) as f64;
+    }
+    for q in [0.0, 0.25, 0.5, 0.75, 1.0] {
         let (_, y) = right.at(0.0, q);
+        c.text(right.x0 - 6.0, y - 3.0, &format!("{q}"), 1, grey, true);
+        if q == 0.0 {
+            continue;
+        }
         let mut x = right.x0;
         while x < right.x1 {
             c.line((x, y), ((x + 4.0).min(right.x1), y), [190, 190, 190]);
@@ -93,6 +124,20 @@ pub fn render_curves(metrics: &[MetricsLine], total: usize, level_iterations: us
     let (lo, hi) = losses.fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v.log10()), b.max(v.log10())));
     let span = if hi > lo { hi - lo } else { 1.0 };
     let y_of = |v: f64| if v > 0.0 { (v.log10() - lo) / span } else { 0.0 };
+    if lo <= hi {
+        for k in (lo.floor() as i32)..=(hi.ceil() as i32) {
+            for m in [1.0, 2.0, 5.0] {
+                let v = m * 10f64.powi(k);
+                let t = y_of(v);
+                if (0.0..=1.0).contains(&t) {
+                    let (_, y) = left.at(0.0, t);
+                    c.line((left.x0 - 3.0, y), (left.x0, y), ink);
+                    let label = if v >= 1.0 { format!("{v:.0}") } else { format!("{v}") };
+                    c.text(left.x0 - 6.0, y - 3.0, &label, 1, grey, true);
+                }
+            }
+        }
+    }
     let mut prev = None;
     for m in &train {
         let pt = left.at(m.step as f64 / total, y_of(m.loss as f64));

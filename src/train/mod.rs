@@ -3,6 +3,7 @@
 mod checkpoint;
 mod loss;
 mod loss_plot;
+mod pixel_font;
 mod schedule;
 mod train_config;
 mod trainer;
