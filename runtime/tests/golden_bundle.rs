@@ -56,6 +56,36 @@ fn sgnn_infer_complete_writes_a_valid_mesh_and_is_deterministic() {
         glbs.push(std::fs::read(&out).expect("glb"));
     }
     assert_eq!(glbs[0], glbs[1], "the GLB must not depend on the thread count");
+    // The occupancy threshold reaches the pruning: a low one keeps more voxels than the bundle's
+    // (0), an impossible one keeps none and says so, without writing a file.
+    let voxels = |threshold: &str| {
+        let (out, json) = (scratch.path(&format!("t{threshold}.glb")), scratch.path(&format!("t{threshold}.json")));
+        let flag = format!("--occupancy-threshold={threshold}");
+        let o = run_infer(&[
+            "complete",
+            input.to_str().unwrap(),
+            "-m",
+            bundle.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            &flag,
+            "--summary-json",
+            json.to_str().unwrap(),
+        ]);
+        if !o.status.success() {
+            assert!(!out.exists(), "no output after a failure");
+            return Err(stderr(&o));
+        }
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).expect("summary")).expect("json");
+        assert_eq!(v["occupancy_logit_threshold"].as_f64(), Some(threshold.parse().expect("number")));
+        Ok(v["predicted_voxels"].as_u64().expect("predicted_voxels"))
+    };
+    let (low, default) = (voxels("-3").expect("complete"), voxels("0").expect("complete"));
+    assert!(low > default && default > 0, "{low} vs {default}");
+    let e = voxels("1000").expect_err("nothing kept");
+    assert!(e.contains("kept no voxel") && e.contains("--occupancy-threshold"), "{e}");
+    let e = voxels("nan").expect_err("not a number");
+    assert!(e.contains("finite"), "{e}");
     // Per-vertex confidence and observed flag, validator-clean.
     let out = scratch.path("attr.glb");
     let o = run_infer(&[

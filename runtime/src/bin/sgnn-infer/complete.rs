@@ -56,6 +56,12 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     }
     .with_context(|| format!("completing {}", a.input.display()))?;
     let seconds_complete = t.elapsed().as_secs_f64();
+    anyhow::ensure!(
+        done.volume.stats().fused_voxels > 0,
+        "the model kept no voxel of {} at occupancy logit > {} (a lower --occupancy-threshold keeps more)",
+        a.input.display(),
+        m.occupancy_logit_threshold
+    );
     spin.set_message("marching cubes");
     let t = Instant::now();
     let mut mesh = extract(&done.volume, a.color)?;
