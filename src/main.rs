@@ -372,8 +372,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let t0 = std::time::Instant::now();
             let mut bundle = model.as_deref().map(sgnn::runtime::bundle::Bundle::load).transpose()?;
             if let (Some(b), Some(t)) = (&mut bundle, occupancy_threshold) {
-                anyhow::ensure!(t.is_finite(), "--occupancy-threshold {t}: must be a finite number");
-                b.manifest.occupancy_logit_threshold = t;
+                b.set_occupancy_threshold(t).context("--occupancy-threshold")?;
             }
             let trained = checkpoint.as_deref().map(sgnn::export::load_trained).transpose()?;
             let completer = match (&bundle, &trained) {

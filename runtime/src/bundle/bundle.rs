@@ -24,6 +24,9 @@ pub enum BundleError {
         /// What is wrong.
         what: String,
     },
+    /// An occupancy logit threshold that is not a finite number.
+    #[error("occupancy logit threshold {0}: must be a finite number")]
+    Threshold(f32),
 }
 
 /// A loaded, validated bundle.
@@ -47,6 +50,17 @@ enum Slot {
 }
 
 impl Bundle {
+    /// Overrides the manifest's occupancy logit threshold for this run: a site is kept where its
+    /// occupancy logit is greater than `threshold` (0 is probability 0.5; higher keeps fewer).
+    /// The bundle on disk is not changed. A non-finite threshold is refused and nothing changes.
+    pub fn set_occupancy_threshold(&mut self, threshold: f32) -> Result<(), BundleError> {
+        if !threshold.is_finite() {
+            return Err(BundleError::Threshold(threshold));
+        }
+        self.manifest.occupancy_logit_threshold = threshold;
+        Ok(())
+    }
+
     /// Loads `dir`, checking the format version, every file's size and checksum, the weights'
     /// shapes against the plan, and that the dense stage parses.
     pub fn load(dir: &Path) -> Result<Bundle, BundleError> {

@@ -23,8 +23,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let t = Instant::now();
     let mut bundle = Bundle::load(&a.model).with_context(|| format!("loading the model {}", a.model.display()))?;
     if let Some(t) = a.occupancy_threshold {
-        anyhow::ensure!(t.is_finite(), "--occupancy-threshold {t}: must be a finite number");
-        bundle.manifest.occupancy_logit_threshold = t;
+        bundle.set_occupancy_threshold(t).context("--occupancy-threshold")?;
     }
     let seconds_load_model = t.elapsed().as_secs_f64();
     let m = &bundle.manifest;

@@ -34,8 +34,7 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         Some(m) => {
             let mut b = Bundle::load(m).with_context(|| format!("loading the model {}", m.display()))?;
             if let Some(t) = a.occupancy_threshold {
-                anyhow::ensure!(t.is_finite(), "--occupancy-threshold {t}: must be a finite number");
-                b.manifest.occupancy_logit_threshold = t;
+                b.set_occupancy_threshold(t).context("--occupancy-threshold")?;
             }
             params.voxel_size = b.manifest.voxel_size_m;
             params.truncation_voxels = b.manifest.truncation_voxels;
