@@ -35,11 +35,11 @@ enum Command {
         preset: String,
         /// Data: a synthetic dataset folder (dataset.json) or a scan pair folder (input.tsdf +
         /// target.tsdf, from `sgnn data real`); repeat to mix.
-        #[arg(long, required = true)]
+        #[arg(long, required_unless_present = "print_config")]
         data: Vec<PathBuf>,
         /// Run folder: config.json, checkpoints/, latest.json, metrics.jsonl.
-        #[arg(short, long)]
-        output: PathBuf,
+        #[arg(short, long, required_unless_present = "print_config")]
+        output: Option<PathBuf>,
         /// Continue from the run's latest checkpoint.
         #[arg(long)]
         resume: bool,
@@ -507,6 +507,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string_pretty(&config)?);
                 return Ok(());
             }
+            let output = output.context("--output is required")?;
             let style =
                 indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta} {msg}")
                     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())

@@ -284,6 +284,23 @@ fn crops_have_pooled_level_targets_and_are_seeded() {
             }
         }
     }
+    // A soft mask changes exactly the unobserved voxels: empty at the given weight.
+    let soft_config = CropConfig { unobserved_weight: 0.25, ..config.crop.clone() };
+    let soft = CropSampler::new(vec![scene.clone()], soft_config).expect("sampler").sample(2, &mut SplitMix64::new(21));
+    assert_eq!((&soft.origins, &soft.input_coords), (&a.origins, &a.input_coords), "same crops");
+    let (hard, s0) = (&a.levels[0], &soft.levels[0]);
+    let mut unobserved = 0;
+    for i in 0..hard.occ.len() {
+        if hard.occ[i] < 0 {
+            unobserved += 1;
+            assert_eq!((s0.occ[i], s0.sdf[i], s0.weight[i]), (0, -tau, 0.25), "voxel {i}");
+        } else {
+            assert_eq!((s0.occ[i], s0.sdf[i], s0.weight[i]), (hard.occ[i], hard.sdf[i], hard.weight[i]), "voxel {i}");
+        }
+    }
+    assert!(unobserved > 0, "the crops have unobserved voxels");
+    let bad = CropConfig { unobserved_weight: 1.5, ..config.crop.clone() };
+    assert!(bad.validate().expect_err("out of range").contains("unobserved_weight"));
     // Weighted scene choice (real_fraction): zero weight never drawn.
     let mut other = (*scene).clone();
     other.name = "other".into();

@@ -5,7 +5,9 @@
 //! occupancy target is 1 inside the truncation band (`|sdf| < τ`), 0 outside it, and −1
 //! (ignored) where the target never observed it (`KnownState::Unobserved`: unseen, or seen only
 //! behind a surface, sdf < −1 voxel); its distance target is the target's distance clamped to
-//! `±τ` (voxel units of level 0), `−τ` where unobserved.
+//! `±τ` (voxel units of level 0), `−τ` where unobserved. With a soft mask
+//! ([`CropConfig::unobserved_weight`] > 0) unobserved voxels are instead empty (occupancy 0) at
+//! that weight.
 //!
 //! Coarser levels are **pooled**, not fused again: occupancy is the 2×2×2 max of the finer
 //! level (SG-NN's rule: −1 only if all eight children are −1, 1 if any child is 1); the distance
@@ -40,6 +42,18 @@ pub enum Supervision {
     GroundTruth,
 }
 
+impl std::fmt::Display for Supervision {
+    /// The configuration's spelling (`self-supervised`, `no-masking`, …).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Supervision::SelfSupervised => "self-supervised",
+            Supervision::NoMasking => "no-masking",
+            Supervision::CropHoles => "crop-holes",
+            Supervision::GroundTruth => "ground-truth",
+        })
+    }
+}
+
 /// Which voxels get the missing-geometry weight.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -70,6 +84,12 @@ pub struct CropConfig {
     pub missing_rule: MissingRule,
     /// Boxes cut from the target for [`Supervision::CropHoles`]. Default 3.
     pub holes: usize,
+    /// A soft mask for [`Supervision::SelfSupervised`] and [`Supervision::CropHoles`]: above 0,
+    /// voxels the target never observed are supervised as empty (occupancy 0, distance −τ) with
+    /// this loss weight instead of being ignored — a weak prior that space no scan sees is empty.
+    /// Default 0: masked, as SG-NN (1 is close to `no-masking`, which also trusts the target's
+    /// behind-surface voxels).
+    pub unobserved_weight: f32,
 }
 
 impl Default for CropConfig {
@@ -82,6 +102,7 @@ impl Default for CropConfig {
             missing_weight: 5.0,
             missing_rule: MissingRule::TargetSurfaceNotInInput,
             holes: 3,
+            unobserved_weight: 0.0,
         }
     }
 }
@@ -98,6 +119,15 @@ impl CropConfig {
         }
         if !(self.missing_weight.is_finite() && self.missing_weight >= 0.0) {
             return Err(format!("missing_weight must be a non-negative number (got {})", self.missing_weight));
+        }
+        if !(self.unobserved_weight.is_finite() && (0.0..=1.0).contains(&self.unobserved_weight)) {
+            return Err(format!("unobserved_weight must be a number in [0, 1] (got {})", self.unobserved_weight));
+        }
+        if self.unobserved_weight > 0.0 && !matches!(self.supervision, Supervision::SelfSupervised | Supervision::CropHoles) {
+            return Err(format!(
+                "unobserved_weight applies to self-supervised and crop-holes training (supervision is {})",
+                self.supervision
+            ));
         }
         Ok(())
     }
@@ -304,21 +334,23 @@ impl CropSampler {
                             input_coords.push(Coord::new(bi as u32, x, y, z));
                             input_sdf.push(s);
                         }
-                        let (occ, sdf) = match cfg.supervision {
+                        // `soft`: unobserved in the target, supervised as empty at `unobserved_weight`.
+                        let (occ, sdf, soft) = match cfg.supervision {
                             Supervision::GroundTruth => match scene.ground_truth(v) {
                                 Some(g) => {
                                     let g = g.clamp(-tau, tau);
-                                    (i8::from(g.abs() < tau), g)
+                                    (i8::from(g.abs() < tau), g, false)
                                 }
-                                None => (-1, -tau),
+                                None => (-1, -tau, false),
                             },
                             Supervision::NoMasking => match target {
-                                Some(t) => (i8::from(t.abs() < tau), t.clamp(-tau, tau)),
-                                None => (0, -tau),
+                                Some(t) => (i8::from(t.abs() < tau), t.clamp(-tau, tau), false),
+                                None => (0, -tau, false),
                             },
                             Supervision::SelfSupervised | Supervision::CropHoles => match target {
-                                Some(t) if t >= -1.0 => (i8::from(t.abs() < tau), t.clamp(-tau, tau)),
-                                _ => (-1, -tau),
+                                Some(t) if t >= -1.0 => (i8::from(t.abs() < tau), t.clamp(-tau, tau), false),
+                                _ if cfg.unobserved_weight > 0.0 => (0, -tau, true),
+                                _ => (-1, -tau, false),
                             },
                         };
                         level0.occ[cell] = occ;
@@ -327,7 +359,13 @@ impl CropSampler {
                             MissingRule::TargetSurfaceNotInInput => occ == 1 && !in_input,
                             MissingRule::NotInInput => !in_input,
                         };
-                        level0.weight[cell] = if missing { cfg.missing_weight } else { 1.0 };
+                        level0.weight[cell] = if soft {
+                            cfg.unobserved_weight
+                        } else if missing {
+                            cfg.missing_weight
+                        } else {
+                            1.0
+                        };
                     }
                 }
             }
