@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Trains the default model and every ablation at one short, equal cost (configs/short.json merged
-# into each), then evaluates each on the test split of TEST_DATA (default DATA) and on the kitchen
+# Trains the default model, every ablation and the soft-mask variant at one short, equal cost
+# (configs/short.json merged into each), then evaluates each on the test split of TEST_DATA (default DATA) and on the kitchen
 # pair if given, and writes RUNS/summary.md with one row per run.
 # Resumable: rerun to continue an interrupted run (finished runs and evaluations are skipped).
 #
@@ -15,7 +15,9 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/var/tmp/sgnn-target}"
 cargo build -q --bin sgnn
 sgnn="$CARGO_TARGET_DIR/debug/sgnn"
 mkdir -p "$runs"
-for name in default ablation-no-masking ablation-crop-holes ablation-levels3 ablation-ground-truth ablation-original-weight; do
+# The paper's ablations, then our soft-mask variant (configs/README.md).
+names="default ablation-no-masking ablation-crop-holes ablation-levels3 ablation-ground-truth ablation-original-weight soft-mask"
+for name in $names; do
   cfg="$runs/$name.json"
   if [ "$name" = default ]; then
     cp configs/short.json "$cfg"
@@ -46,7 +48,7 @@ PY
   echo "== $name: $runs/$name/eval/summary.md"
 done
 rows=()
-for name in default ablation-no-masking ablation-crop-holes ablation-levels3 ablation-ground-truth ablation-original-weight; do
+for name in $names; do
   [ -f "$runs/$name/eval/summary.json" ] && rows+=("$name=$runs/$name/eval")
 done
 python3 scripts/ablation_table.py "${rows[@]}" > "$runs/summary.md.tmp" && mv "$runs/summary.md.tmp" "$runs/summary.md"
