@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Trains the default model, every ablation and the soft-mask variant at one short, equal cost
-# (configs/short.json merged into each), then evaluates each on the test split of TEST_DATA (default DATA) and on the kitchen
-# pair if given, and writes RUNS/summary.md with one row per run.
+# (configs/short.json merged into each), then evaluates each on the test split of TEST_DATA
+# (default DATA) and on the kitchen pair if given, and writes RUNS/summary.md with one row per run.
 # Resumable: rerun to continue an interrupted run (finished runs and evaluations are skipped).
 #
 #   scripts/run_ablations.sh DATA RUNS [KITCHEN_PAIR [TEST_DATA]]
