@@ -35,13 +35,13 @@ for spec in sys.argv[1:]:
     rows.append([name, len(syn)] + [get(syn, "vs_target", "sgnn", r) for r in ("entire", "unobserved", "near_reference", "near_predicted")]
                 + [get(syn, "vs_ground_truth", "sgnn", "unobserved"), get(syn, "vs_ground_truth_all", "sgnn", "unobserved"),
                    get(syn, "surface", "sgnn", "chamfer_l1"), get(syn, "surface", "sgnn", "accuracy"),
-                   get(syn, "surface", "sgnn", "recall_1"), get(real, "vs_target", "sgnn", "unobserved"),
+                   get(syn, "surface", "sgnn", "completeness"), get(syn, "surface", "sgnn", "recall_1"), get(real, "vs_target", "sgnn", "unobserved"),
                    get(real, "vs_target", "sgnn", "entire")])
 
 
 
 print("| run | synthetic scenes | ℓ1 vs target: entire | unobserved | near target | near predicted | ℓ1 vs GT: unobserved "
-      "| ℓ1 vs GT, whole box: unobserved | Chamfer-ℓ1 vs GT | accuracy | GT surface recovered | kitchen ℓ1: unobserved | kitchen: entire |")
-print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+      "| ℓ1 vs GT, whole box: unobserved | Chamfer-ℓ1 vs GT | accuracy | completeness | GT surface recovered | kitchen ℓ1: unobserved | kitchen: entire |")
+print("|---|---:|" + "---:|" * 12)
 for r in rows:
     print(f"| {r[0]} | {r[1]} | " + " | ".join(fmt(v) for v in r[2:]) + " |")
