@@ -1,5 +1,6 @@
 //! Training on a tiny configuration: the full model's input gradient against finite
-//! differences, empty targets without NaN, and resume reproducing an uninterrupted run.
+//! differences, empty targets without NaN (masked and soft-masked), and resume reproducing an
+//! uninterrupted run.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -125,7 +126,7 @@ fn full_model_input_gradient_matches_finite_differences() {
 }
 
 #[test]
-fn losses_are_finite_when_nothing_is_known() {
+fn losses_when_nothing_is_known_masked_and_soft() {
     let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-empty", std::process::id())));
     let config = tiny();
     let sampler = CropSampler::new(vec![scene(&dir.0)], config.crop.clone()).expect("sampler");
@@ -139,6 +140,22 @@ fn losses_are_finite_when_nothing_is_known() {
     let (v, total) = loss_at(&model, &input, &batch, &config, &mut Vec::new());
     assert_eq!(v, 0.0);
     let _ = total.backward();
+    // The soft mask trains the same cells towards empty: the dense level's BCE is then the mean
+    // of softplus(logit) over its cells, and every term scales with the weight.
+    let maps = KernelMapCache::new();
+    let out = model.forward(&input, 1, batch.dims, &[true; 4], &maps).expect("forward");
+    let soft_losses = |w: f32| sgnn_losses(&out, &sgnn::data::Batch { unobserved_weight: w, ..batch.clone() }, &[1.0; 4], true);
+    let logits = out.dense.occ.clone().into_data().convert::<f32>().try_into_vec::<f32>().expect("f32");
+    let reference = logits.iter().map(|&x| (x as f64).exp().ln_1p()).sum::<f64>() / logits.len() as f64;
+    let (full, half) = (soft_losses(1.0), soft_losses(0.5));
+    assert!((full.bce[0] as f64 - reference).abs() < 1e-5 * reference.max(1.0), "{} vs {reference}", full.bce[0]);
+    let total = |l: &sgnn::train::Losses| l.total.clone().into_data().convert::<f32>().as_slice::<f32>().expect("f32")[0];
+    assert!(
+        total(&full) > 0.0 && (total(&half) - 0.5 * total(&full)).abs() < 1e-5 * total(&full),
+        "{} vs {}",
+        total(&half),
+        total(&full)
+    );
     // An empty input: the dense stage still predicts, no NaN.
     let empty = Sgnn::input_tensor(vec![], vec![], &dev).expect("empty input");
     let maps = KernelMapCache::new();
@@ -284,21 +301,10 @@ fn crops_have_pooled_level_targets_and_are_seeded() {
             }
         }
     }
-    // A soft mask changes exactly the unobserved voxels: empty at the given weight.
-    let soft_config = CropConfig { unobserved_weight: 0.25, ..config.crop.clone() };
-    let soft = CropSampler::new(vec![scene.clone()], soft_config).expect("sampler").sample(2, &mut SplitMix64::new(21));
-    assert_eq!((&soft.origins, &soft.input_coords), (&a.origins, &a.input_coords), "same crops");
-    let (hard, s0) = (&a.levels[0], &soft.levels[0]);
-    let mut unobserved = 0;
-    for i in 0..hard.occ.len() {
-        if hard.occ[i] < 0 {
-            unobserved += 1;
-            assert_eq!((s0.occ[i], s0.sdf[i], s0.weight[i]), (0, -tau, 0.25), "voxel {i}");
-        } else {
-            assert_eq!((s0.occ[i], s0.sdf[i], s0.weight[i]), (hard.occ[i], hard.sdf[i], hard.weight[i]), "voxel {i}");
-        }
-    }
-    assert!(unobserved > 0, "the crops have unobserved voxels");
+    assert_eq!(a.unobserved_weight, 0.0);
+    let soft = CropConfig { unobserved_weight: 0.25, ..config.crop.clone() };
+    let soft = CropSampler::new(vec![scene.clone()], soft).expect("sampler").sample(2, &mut SplitMix64::new(21));
+    assert_eq!((&soft.levels, soft.unobserved_weight), (&a.levels, 0.25), "the soft mask is the loss's, not the targets'");
     let bad = CropConfig { unobserved_weight: 1.5, ..config.crop.clone() };
     assert!(bad.validate().expect_err("out of range").contains("unobserved_weight"));
     // Weighted scene choice (real_fraction): zero weight never drawn.

@@ -5,9 +5,10 @@
 //! occupancy target is 1 inside the truncation band (`|sdf| < τ`), 0 outside it, and −1
 //! (ignored) where the target never observed it (`KnownState::Unobserved`: unseen, or seen only
 //! behind a surface, sdf < −1 voxel); its distance target is the target's distance clamped to
-//! `±τ` (voxel units of level 0), `−τ` where unobserved. With a soft mask
-//! ([`CropConfig::unobserved_weight`] > 0) unobserved voxels are instead empty (occupancy 0) at
-//! that weight.
+//! `±τ` (voxel units of level 0), `−τ` where unobserved. A soft mask
+//! ([`CropConfig::unobserved_weight`] > 0) is applied by the loss, per level, after pooling: a
+//! voxel unobserved at its level (all children unobserved) is then supervised as empty at that
+//! weight ([`LevelTargets::supervised`]).
 //!
 //! Coarser levels are **pooled**, not fused again: occupancy is the 2×2×2 max of the finer
 //! level (SG-NN's rule: −1 only if all eight children are −1, 1 if any child is 1); the distance
@@ -87,6 +88,7 @@ pub struct CropConfig {
     /// A soft mask for [`Supervision::SelfSupervised`] and [`Supervision::CropHoles`]: above 0,
     /// voxels the target never observed are supervised as empty (occupancy 0, distance −τ) with
     /// this loss weight instead of being ignored — a weak prior that space no scan sees is empty.
+    /// At coarser levels a voxel is unobserved when all its children are.
     /// Default 0: masked, as SG-NN (1 is close to `no-masking`, which also trusts the target's
     /// behind-surface voxels).
     pub unobserved_weight: f32,
@@ -152,6 +154,20 @@ impl LevelTargets {
         let i = crate::sparse::dense_cell(c, self.occ.len() / (self.dims[0] * self.dims[1] * self.dims[2]), self.dims)?;
         Some((self.occ[i], self.sdf[i], self.weight[i]))
     }
+
+    /// What the loss trains a cell's value `(occ, sdf, weight)` (from [`LevelTargets::at`]) towards:
+    /// `(occupancy, distance, weight)`, or `None` where the loss is masked. Observed cells keep
+    /// their targets; an unobserved one (occupancy −1, distance −τ) is empty at
+    /// `unobserved_weight` if that is above 0 (the soft mask), masked otherwise.
+    pub fn supervised((occ, sdf, weight): (i8, f32, f32), unobserved_weight: f32) -> Option<(f32, f32, f32)> {
+        if occ >= 0 {
+            Some((f32::from(occ), sdf, weight))
+        } else if unobserved_weight > 0.0 {
+            Some((0.0, sdf, unobserved_weight))
+        } else {
+            None
+        }
+    }
 }
 
 /// A batch of crops: the sparse input and the targets of every level.
@@ -169,6 +185,8 @@ pub struct Batch {
     pub levels: Vec<LevelTargets>,
     /// `(scene, crop origin)` of every crop.
     pub origins: Vec<(String, [i32; 3])>,
+    /// The soft mask's weight for unobserved cells ([`CropConfig::unobserved_weight`]; 0 = masked).
+    pub unobserved_weight: f32,
 }
 
 /// Cuts crops from scenes.
@@ -334,23 +352,21 @@ impl CropSampler {
                             input_coords.push(Coord::new(bi as u32, x, y, z));
                             input_sdf.push(s);
                         }
-                        // `soft`: unobserved in the target, supervised as empty at `unobserved_weight`.
-                        let (occ, sdf, soft) = match cfg.supervision {
+                        let (occ, sdf) = match cfg.supervision {
                             Supervision::GroundTruth => match scene.ground_truth(v) {
                                 Some(g) => {
                                     let g = g.clamp(-tau, tau);
-                                    (i8::from(g.abs() < tau), g, false)
+                                    (i8::from(g.abs() < tau), g)
                                 }
-                                None => (-1, -tau, false),
+                                None => (-1, -tau),
                             },
                             Supervision::NoMasking => match target {
-                                Some(t) => (i8::from(t.abs() < tau), t.clamp(-tau, tau), false),
-                                None => (0, -tau, false),
+                                Some(t) => (i8::from(t.abs() < tau), t.clamp(-tau, tau)),
+                                None => (0, -tau),
                             },
                             Supervision::SelfSupervised | Supervision::CropHoles => match target {
-                                Some(t) if t >= -1.0 => (i8::from(t.abs() < tau), t.clamp(-tau, tau), false),
-                                _ if cfg.unobserved_weight > 0.0 => (0, -tau, true),
-                                _ => (-1, -tau, false),
+                                Some(t) if t >= -1.0 => (i8::from(t.abs() < tau), t.clamp(-tau, tau)),
+                                _ => (-1, -tau),
                             },
                         };
                         level0.occ[cell] = occ;
@@ -359,13 +375,7 @@ impl CropSampler {
                             MissingRule::TargetSurfaceNotInInput => occ == 1 && !in_input,
                             MissingRule::NotInInput => !in_input,
                         };
-                        level0.weight[cell] = if soft {
-                            cfg.unobserved_weight
-                        } else if missing {
-                            cfg.missing_weight
-                        } else {
-                            1.0
-                        };
+                        level0.weight[cell] = if missing { cfg.missing_weight } else { 1.0 };
                     }
                 }
             }
@@ -376,7 +386,7 @@ impl CropSampler {
             levels.push(next);
         }
         let origins = crops.iter().map(|&(s, o)| (self.scenes[s].name.clone(), o)).collect();
-        Batch { size: b, dims: d, input_coords, input_sdf, levels, origins }
+        Batch { size: b, dims: d, input_coords, input_sdf, levels, origins, unobserved_weight: cfg.unobserved_weight }
     }
 }
 

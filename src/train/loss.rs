@@ -1,6 +1,7 @@
 //! SG-NN's losses: per level binary cross-entropy on occupancy and ℓ1 on log-transformed
 //! distances, the final ℓ1 on the surface prediction, all masked where the target is unobserved
-//! and weighted for missing geometry (`../shared/reference/sgnn-reference.md` §5).
+//! (or, with a soft mask, trained towards empty there at a small weight) and weighted for missing
+//! geometry (`../shared/reference/sgnn-reference.md` §5).
 
 use burn::tensor::{Device, Tensor, TensorData};
 use sgnn_runtime::sparse::CoordSet;
@@ -48,36 +49,46 @@ struct Gathered {
     mask: Vec<f32>,
     weight: Vec<f32>,
     sdf: Vec<f32>,
+    /// Observed in the target (the soft mask's cells are supervised but not observed).
+    observed: Vec<bool>,
     known: f32,
 }
 
-fn gather(set: Option<&CoordSet>, t: &LevelTargets) -> Gathered {
+fn gather(set: Option<&CoordSet>, t: &LevelTargets, unobserved_weight: f32) -> Gathered {
     let n = set.map_or(t.occ.len(), CoordSet::len);
-    let mut g = Gathered { occ: vec![0.0; n], mask: vec![0.0; n], weight: vec![0.0; n], sdf: vec![0.0; n], known: 0.0 };
+    let mut g = Gathered {
+        occ: vec![0.0; n],
+        mask: vec![0.0; n],
+        weight: vec![0.0; n],
+        sdf: vec![0.0; n],
+        observed: vec![false; n],
+        known: 0.0,
+    };
     for i in 0..n {
         let v = match set {
             Some(s) => t.at(s.coords()[i]),
             None => Some((t.occ[i], t.sdf[i], t.weight[i])),
         };
-        if let Some((occ, sdf, w)) = v
-            && occ >= 0
+        if let Some(v) = v
+            && let Some((occ, sdf, w)) = LevelTargets::supervised(v, unobserved_weight)
         {
-            g.occ[i] = occ as f32;
+            g.occ[i] = occ;
             g.mask[i] = 1.0;
             g.weight[i] = w;
             g.sdf[i] = sdf;
+            g.observed[i] = v.0 >= 0;
             g.known += 1.0;
         }
     }
     g
 }
 
-/// IoU of `logit > 0` against target occupancy over known voxels; target-occupied voxels
+/// IoU of `logit > 0` against target occupancy over observed voxels; target-occupied voxels
 /// outside the candidates count as missed.
 fn iou(logits: &[f32], g: &Gathered, target_total: usize) -> f32 {
     let (mut inter, mut pred) = (0usize, 0usize);
     for (i, &logit) in logits.iter().enumerate() {
-        if g.mask[i] > 0.0 && logit > 0.0 {
+        if g.observed[i] && logit > 0.0 {
             pred += 1;
             if g.occ[i] > 0.5 {
                 inter += 1;
@@ -105,7 +116,7 @@ pub fn sgnn_losses(out: &SgnnOutput, batch: &Batch, weights: &[f32], sdf_terms: 
     let mut total = Tensor::<1>::zeros([1], &device);
     let mut losses = Losses { total: total.clone(), bce: Vec::new(), l1: Vec::new(), surface: None, iou: Vec::new() };
     let mut level_term = |logits: Tensor<2>, sdf: Tensor<2>, set: Option<&CoordSet>, targets: &LevelTargets, w: f32| {
-        let g = gather(set, targets);
+        let g = gather(set, targets, batch.unobserved_weight);
         let target_total = targets.occ.iter().filter(|&&o| o == 1).count();
         let lv = values(&logits);
         let mw = column(g.mask.iter().zip(&g.weight).map(|(m, w)| m * w).collect(), &device);
@@ -126,7 +137,7 @@ pub fn sgnn_losses(out: &SgnnOutput, batch: &Batch, weights: &[f32], sdf_terms: 
         total = total + level_term(level.occ.clone(), level.sdf.clone(), Some(&level.set), &batch.levels[l - 1 - h], w);
     }
     if let Some((set, sdf)) = &out.surface {
-        let g = gather(Some(set), &batch.levels[0]);
+        let g = gather(Some(set), &batch.levels[0], batch.unobserved_weight);
         let mw = column(g.mask.iter().zip(&g.weight).map(|(m, w)| m * w).collect(), &device);
         let s = masked_mean((log_transform(sdf.clone()) - log_transform(column(g.sdf, &device))).abs(), &mw, g.known);
         losses.surface = Some(scalar(&s));
