@@ -42,6 +42,7 @@ PY
     "$sgnn" export "$runs/$name" -o "$runs/$name/bundle"
     real=()
     [ -n "$kitchen" ] && real=(--real "$kitchen")
+    rm -rf "$runs/$name/eval.tmp"
     "$sgnn" eval -m "$runs/$name/bundle" --data "$test_data" "${real[@]}" -o "$runs/$name/eval.tmp" > /dev/null
     rm -rf "$runs/$name/eval" && mv "$runs/$name/eval.tmp" "$runs/$name/eval"
   fi
@@ -51,5 +52,6 @@ rows=()
 for name in $names; do
   [ -f "$runs/$name/eval/summary.json" ] && rows+=("$name=$runs/$name/eval")
 done
-python3 scripts/ablation_table.py "${rows[@]}" > "$runs/summary.md.tmp" && mv "$runs/summary.md.tmp" "$runs/summary.md"
+python3 scripts/ablation_table.py "${rows[@]}" > "$runs/summary.md.tmp"
+mv "$runs/summary.md.tmp" "$runs/summary.md"
 echo "wrote $runs/summary.md"

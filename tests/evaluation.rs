@@ -154,6 +154,8 @@ fn sgnn_eval_writes_tables_and_renders() {
         cal["results"].as_array().expect("results").iter().map(|r| r["predicted_voxels"].as_f64().unwrap_or(-1.0)).collect();
     assert_eq!(voxels.len(), 3);
     assert!(voxels[0] >= voxels[1] && voxels[1] >= voxels[2] && voxels[0] > 0.0 && voxels[2] == 0.0, "{voxels:?}");
+    // Nothing kept: no surface means, so a surface objective cannot pick it.
+    assert!(!cal["results"][0]["surface"].is_null() && cal["results"][2]["surface"].is_null(), "{}", cal["results"]);
     let best = cal["best"].as_f64().expect("best");
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(copy.join("manifest.json")).expect("manifest")).expect("json");

@@ -131,6 +131,7 @@ fn losses_when_nothing_is_known_masked_and_soft() {
     let config = tiny();
     let sampler = CropSampler::new(vec![scene(&dir.0)], config.crop.clone()).expect("sampler");
     let mut batch = sampler.sample(1, &mut SplitMix64::new(2));
+    let real = batch.clone();
     for level in &mut batch.levels {
         level.occ.iter_mut().for_each(|o| *o = -1);
     }
@@ -140,22 +141,24 @@ fn losses_when_nothing_is_known_masked_and_soft() {
     let (v, total) = loss_at(&model, &input, &batch, &config, &mut Vec::new());
     assert_eq!(v, 0.0);
     let _ = total.backward();
-    // The soft mask trains the same cells towards empty: the dense level's BCE is then the mean
-    // of softplus(logit) over its cells, and every term scales with the weight.
+    // The soft mask trains the same cells towards empty, each counting as its weight: the dense
+    // level's BCE is then the mean of softplus(logit) over its cells, at any weight.
     let maps = KernelMapCache::new();
     let out = model.forward(&input, 1, batch.dims, &[true; 4], &maps).expect("forward");
-    let soft_losses = |w: f32| sgnn_losses(&out, &sgnn::data::Batch { unobserved_weight: w, ..batch.clone() }, &[1.0; 4], true);
+    let soft_losses = |b: &sgnn::data::Batch, w: f32| {
+        sgnn_losses(&out, &sgnn::data::Batch { unobserved_weight: w, ..b.clone() }, &[1.0; 4], true)
+    };
     let logits = out.dense.occ.clone().into_data().convert::<f32>().try_into_vec::<f32>().expect("f32");
     let reference = logits.iter().map(|&x| (x as f64).exp().ln_1p()).sum::<f64>() / logits.len() as f64;
-    let (full, half) = (soft_losses(1.0), soft_losses(0.5));
-    assert!((full.bce[0] as f64 - reference).abs() < 1e-5 * reference.max(1.0), "{} vs {reference}", full.bce[0]);
+    for w in [1.0, 0.1] {
+        let bce = soft_losses(&batch, w).bce[0] as f64;
+        assert!((bce - reference).abs() < 1e-5 * reference.max(1.0), "weight {w}: {bce} vs {reference}");
+    }
+    // On the real targets a vanishing weight is the masked loss; a real one is not.
     let total = |l: &sgnn::train::Losses| l.total.clone().into_data().convert::<f32>().as_slice::<f32>().expect("f32")[0];
-    assert!(
-        total(&full) > 0.0 && (total(&half) - 0.5 * total(&full)).abs() < 1e-5 * total(&full),
-        "{} vs {}",
-        total(&half),
-        total(&full)
-    );
+    let (masked, tiny, soft) = (soft_losses(&real, 0.0), soft_losses(&real, 1e-7), soft_losses(&real, 0.3));
+    let (m, t, s) = (total(&masked), total(&tiny), total(&soft));
+    assert!(m > 0.0 && (t - m).abs() < 1e-4 * m && (s - m).abs() > 1e-3 * m, "masked {m}, 1e-7: {t}, 0.3: {s}");
     // An empty input: the dense stage still predicts, no NaN.
     let empty = Sgnn::input_tensor(vec![], vec![], &dev).expect("empty input");
     let maps = KernelMapCache::new();

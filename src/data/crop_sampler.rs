@@ -86,11 +86,13 @@ pub struct CropConfig {
     /// Boxes cut from the target for [`Supervision::CropHoles`]. Default 3.
     pub holes: usize,
     /// A soft mask for [`Supervision::SelfSupervised`] and [`Supervision::CropHoles`]: above 0,
-    /// voxels the target never observed are supervised as empty (occupancy 0, distance −τ) with
-    /// this loss weight instead of being ignored — a weak prior that space no scan sees is empty.
-    /// At coarser levels a voxel is unobserved when all its children are.
-    /// Default 0: masked, as SG-NN (1 is close to `no-masking`, which also trusts the target's
-    /// behind-surface voxels).
+    /// the voxels the masked loss ignores — never seen by the target, or seen only behind a
+    /// surface (sdf < −1 voxel) — are trained towards empty (occupancy 0, distance −τ) at this
+    /// weight, each counting as this fraction of an observed voxel in the loss's mean: a weak
+    /// prior against inventing geometry where no target ever looked, and against guessed back
+    /// faces behind observed surfaces. At coarser levels a cell is unobserved when all its
+    /// children are; mixed cells keep their observed targets. Default 0: masked, as SG-NN.
+    /// (`no-masking` differs even at weight 1: it trusts the behind-surface distances.)
     pub unobserved_weight: f32,
 }
 

@@ -124,16 +124,19 @@ fn mean_surface(v: &[&SurfaceMetrics]) -> Option<SurfaceMetrics> {
     })
 }
 
-/// The model's means over per-scene results.
+/// The model's means over per-scene results. Surface means need a surface in every synthetic
+/// scene: where the prediction has none there (the threshold pruned everything) they are `None`,
+/// so such a threshold cannot win a surface objective on its easier scenes alone.
 pub fn threshold_result(threshold: f32, scenes: &[SceneEval]) -> ThresholdResult {
     let pick =
         |f: &dyn Fn(&SceneEval) -> Option<&DistanceMetrics>| -> Vec<&DistanceMetrics> { scenes.iter().filter_map(f).collect() };
     let surfaces: Vec<&SurfaceMetrics> = scenes.iter().filter_map(|s| s.surface.get("sgnn")).collect();
+    let synthetic = scenes.iter().filter(|s| s.kind == "synthetic").count();
     ThresholdResult {
         threshold,
         vs_target: mean_distance(&pick(&|s| s.vs_target.get("sgnn"))),
         vs_ground_truth_all: mean_distance(&pick(&|s| s.vs_ground_truth_all.get("sgnn"))),
-        surface: mean_surface(&surfaces),
+        surface: if surfaces.len() == synthetic { mean_surface(&surfaces) } else { None },
         predicted_voxels: mean(scenes.iter().map(|s| Some(s.predicted_voxels as f64))).unwrap_or(0.0),
         seconds: scenes.iter().map(|s| s.seconds).sum(),
     }

@@ -77,7 +77,9 @@ fn gather(set: Option<&CoordSet>, t: &LevelTargets, unobserved_weight: f32) -> G
             g.weight[i] = w;
             g.sdf[i] = sdf;
             g.observed[i] = v.0 >= 0;
-            g.known += 1.0;
+            // A soft-masked cell counts as a fraction of an observed one, so a small weight is
+            // close to the masked loss, not a masked loss scaled by the observed share.
+            g.known += if g.observed[i] { 1.0 } else { w };
         }
     }
     g
