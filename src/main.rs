@@ -453,10 +453,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
                     .progress_chars("=> "),
             );
+            // The report's folder first: a bad -o fails before the sweep, not after it.
+            std::fs::create_dir_all(&output).with_context(|| output.display().to_string())?;
+            let previous = bundle.manifest.occupancy_logit_threshold;
             let cal = sgnn::eval::calibrate(&mut bundle, &dirs, &thresholds, objective, &bar)?;
             bar.finish_and_clear();
             let seconds = t0.elapsed().as_secs_f64();
-            std::fs::create_dir_all(&output).with_context(|| output.display().to_string())?;
             let md = format!(
                 "# Occupancy threshold of {}\n\n{} `{split}` scenes of {}, {seconds:.1} s.\n\n{}",
                 model.display(),
@@ -480,6 +482,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                         "scenes": dirs.len(),
                         "objective": cal.objective,
                         "thresholds": thresholds,
+                        "chosen": cal.best,
+                        "previous": previous,
                     }),
                 );
                 let p = model.join("manifest.json");

@@ -154,8 +154,8 @@ pub enum CalibrateError {
 }
 
 /// Runs `bundle` on every scene at every threshold (each scene is read and meshed once; the
-/// progress bar counts network runs) and picks the best on `objective`; leaves the bundle at the
-/// best threshold (at its own if the sweep fails).
+/// progress bar counts network runs) and picks the best on `objective` (on a tie, the first in
+/// `thresholds`); leaves the bundle at the best threshold (at its own if the sweep fails).
 pub fn calibrate(
     bundle: &mut Bundle,
     scenes: &[PathBuf],
@@ -188,12 +188,15 @@ pub fn calibrate(
     let best = results
         .iter()
         .filter_map(|r| objective.value(r).map(|v| (r.threshold, sign * v)))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .fold(None, |best: Option<(f32, f64)>, r| match best {
+            Some(b) if b.1 >= r.1 => Some(b),
+            _ => Some(r),
+        })
         .map(|(t, _)| t)
         .ok_or_else(|| {
             bundle.manifest.occupancy_logit_threshold = original;
             CalibrateError::Arguments(format!(
-                "the scenes cannot measure {objective} (surface objectives need ground truth: synthetic scenes)"
+                "the scenes cannot measure {objective} at any threshold (surface objectives need ground truth — synthetic scenes — and a predicted surface in every scene)"
             ))
         })?;
     bundle.manifest.occupancy_logit_threshold = best;
