@@ -25,12 +25,12 @@ enum Command {
     Data(DataCommand),
     /// Train SG-NN self-supervised on incomplete scans (progressive, checkpointed, resumable).
     Train {
-        /// Configuration (JSON; missing fields take the preset's defaults). Without it the
-        /// preset is used.
+        /// Configuration (JSON) merged onto the preset: fields missing from the file keep the
+        /// preset's values.
         #[arg(long)]
         config: Option<PathBuf>,
-        /// Preset when no --config is given: `cpu` (4 cm, 32×32×64 crops, ≈4 h on 2 cores) or
-        /// `paper` (2 cm, 64×64×128, batch 8).
+        /// The base configuration: `cpu` (4 cm, 32×32×64 crops, ≈4 h on 2 cores) or `paper`
+        /// (2 cm, 64×64×128, batch 8).
         #[arg(long, default_value = "cpu")]
         preset: String,
         /// Data: a synthetic dataset folder (dataset.json) or a scan pair folder (input.tsdf +

@@ -7,11 +7,16 @@
 //!   their executor.
 //! * [`scan`]: RGB-D scan readers (this project's layout, 7-Scenes/3DMatch, TUM RGB-D, ScanNet),
 //!   depth images, frame subsets.
-//! * [`fusion`]: projective TSDF fusion into a sparse volume of hashed 8³ blocks, with the
+//! * [`fusion`]: TSDF fusion (point-to-plane by default, projective on request) into a sparse
+//!   volume of hashed 8³ blocks, with the
 //!   known-state mask (known empty / near surface / unobserved) that self-supervision needs.
 //! * [`tsdf`]: the versioned `.tsdf` file format.
 //! * [`mesh`]: marching cubes over the sparse volume, GLB (metres, +Y up) and PLY output.
-//! * [`scene`]: analytic scenes with exact depth rendering and signed distance (tests, demo).
+//! * [`sparse`]: coordinate sets, cached kernel maps, gather-GEMM-scatter sparse convolution
+//!   (forward and both gradients) and the other sparse layers.
+//! * [`scene`]: analytic scenes with exact depth rendering and signed distance, procedural
+//!   rooms, mesh scenes, trajectories, exact ground truth and a depth-sensor model (tests, demo,
+//!   synthetic data).
 //! * [`geometry`]: the conventions — camera-to-world poses in metres, pinhole intrinsics,
 //!   up alignment.
 //!
