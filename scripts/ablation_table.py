@@ -2,6 +2,7 @@
 """One Markdown table over several `sgnn eval` outputs (scripts/run_ablations.sh): per run, the
 SG-NN model's ℓ1 metrics against the target scans and the ground truth, the share of the GT
 surface it recovers, and the kitchen's ℓ1 — means over scenes, as in each run's summary.md.
+Fails if the runs were evaluated on different scenes.
 
     python3 ablation_table.py NAME=EVAL_DIR ..."""
 import json
@@ -26,9 +27,11 @@ def fmt(v):
 
 
 rows = []
+scene_sets = {}
 for spec in sys.argv[1:]:
     name, path = spec.split("=", 1)
     scenes = json.load(open(f"{path}/summary.json"))["scenes"]
+    scene_sets[name] = sorted((s["kind"], s["scene"]) for s in scenes)
     syn = [s for s in scenes if s["kind"] == "synthetic"]
     real = [s for s in scenes if s["kind"] == "real"]
     get = lambda ss, *keys: mean([_dig(s, keys) for s in ss])
@@ -39,6 +42,12 @@ for spec in sys.argv[1:]:
                    get(real, "vs_target", "sgnn", "entire")])
 
 
+
+# Rows are comparable only over the same scenes (a changed TEST_DATA or KITCHEN_PAIR would mix them).
+first = next(iter(scene_sets.values()), [])
+for name, names in scene_sets.items():
+    if names != first:
+        sys.exit(f"ablation_table.py: {name} was evaluated on other scenes than {next(iter(scene_sets))}")
 
 print("| run | synthetic scenes | ℓ1 vs target: entire | unobserved | near target | near predicted | ℓ1 vs GT: unobserved "
       "| ℓ1 vs GT, whole box: unobserved | Chamfer-ℓ1 vs GT | accuracy | completeness | GT surface recovered | kitchen ℓ1: unobserved | kitchen: entire |")
