@@ -430,6 +430,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let threshold = bundle.as_ref().map_or(0.0, |b| b.manifest.occupancy_logit_threshold);
             let summary = serde_json::json!({
                 "model": model.display().to_string(),
+                "data": data.as_ref().map(|d| d.display().to_string()),
+                "split": data.as_ref().map(|_| split.clone()),
+                "real": real.iter().map(|r| r.display().to_string()).collect::<Vec<_>>(),
+                "poisson": baseline.is_some(),
                 "occupancy_logit_threshold": threshold,
                 "seconds": seconds,
                 "scenes": results

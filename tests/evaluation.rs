@@ -115,6 +115,9 @@ fn sgnn_eval_writes_tables_and_renders() {
         .output()
         .expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary.json")).expect("json");
+    assert_eq!((summary["data"].as_str(), summary["split"].as_str()), (data.to_str(), Some("test")), "the settings are recorded");
     let md = std::fs::read_to_string(out.join("summary.md")).expect("summary.md");
     for needle in ["| input |", "| sgnn |", "| target |", "ground truth", "unobserved"] {
         assert!(md.contains(needle), "summary.md lacks {needle:?}:\n{md}");
