@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
 """One Markdown table over several `sgnn eval` outputs (scripts/run_ablations.sh): per run, the
 SG-NN model's ℓ1 metrics against the target scans and the ground truth, the share of the GT
-surface it recovers, and the kitchen's ℓ1 — means over scenes, as in each run's summary.md.
-Fails if the runs were evaluated on different scenes.
+surface it recovers, and the kitchen's ℓ1 — means over scenes, as in each run's summary.md —
+and what each run trained on (the run's data.json beside EVAL_DIR: room generator version and
+fingerprint; "not recorded" for runs from before data.json existed).
+Fails if the runs were evaluated on different scenes (names or input site counts differ).
 
     python3 ablation_table.py NAME=EVAL_DIR ..."""
 import json
+import os
 import sys
 
 
@@ -26,16 +29,28 @@ def fmt(v):
     return "–" if v is None else f"{v:.3f}"
 
 
+def training_data(eval_dir):
+    """`v2 · 1a2b3c4d` per source of the run that EVAL_DIR evaluates (RUN/eval → RUN/data.json)."""
+    try:
+        sources = json.load(open(os.path.join(os.path.dirname(os.path.abspath(eval_dir)), "data.json")))
+    except (OSError, ValueError):
+        return "not recorded"
+    return " + ".join(f"{'v' + str(s['room_generator_version']) if s.get('room_generator_version') else s.get('kind', '?')} · {s['fingerprint'][:8]}"
+                      for s in sources) or "not recorded"
+
+
 rows = []
 scene_sets = {}
 for spec in sys.argv[1:]:
     name, path = spec.split("=", 1)
     scenes = json.load(open(f"{path}/summary.json"))["scenes"]
-    scene_sets[name] = sorted((s["kind"], s["scene"]) for s in scenes)
+    # Names alone are not enough: a regenerated test set keeps them. The input's site count is
+    # deterministic for the input, so it tells two versions of a scene apart.
+    scene_sets[name] = sorted((s["kind"], s["scene"], s.get("input_sites")) for s in scenes)
     syn = [s for s in scenes if s["kind"] == "synthetic"]
     real = [s for s in scenes if s["kind"] == "real"]
     get = lambda ss, *keys: mean([_dig(s, keys) for s in ss])
-    rows.append([name, len(syn)] + [get(syn, "vs_target", "sgnn", r) for r in ("entire", "unobserved", "near_reference", "near_predicted")]
+    rows.append([name, training_data(path), len(syn)] + [get(syn, "vs_target", "sgnn", r) for r in ("entire", "unobserved", "near_reference", "near_predicted")]
                 + [get(syn, "vs_ground_truth", "sgnn", "unobserved"), get(syn, "vs_ground_truth_all", "sgnn", "unobserved"),
                    get(syn, "surface", "sgnn", "chamfer_l1"), get(syn, "surface", "sgnn", "accuracy"),
                    get(syn, "surface", "sgnn", "completeness"), get(syn, "surface", "sgnn", "recall_1"), get(real, "vs_target", "sgnn", "unobserved"),
@@ -47,10 +62,10 @@ for spec in sys.argv[1:]:
 first = next(iter(scene_sets.values()), [])
 for name, names in scene_sets.items():
     if names != first:
-        sys.exit(f"ablation_table.py: {name} was evaluated on other scenes than {next(iter(scene_sets))}")
+        sys.exit(f"ablation_table.py: {name} was evaluated on other scenes (names or input site counts) than {next(iter(scene_sets))}")
 
-print("| run | synthetic scenes | ℓ1 vs target: entire | unobserved | near target | near predicted | ℓ1 vs GT: unobserved "
+print("| run | trained on | synthetic scenes | ℓ1 vs target: entire | unobserved | near target | near predicted | ℓ1 vs GT: unobserved "
       "| ℓ1 vs GT, whole box: unobserved | Chamfer-ℓ1 vs GT | accuracy | completeness | GT surface recovered | kitchen ℓ1: unobserved | kitchen: entire |")
-print("|---|---:|" + "---:|" * 12)
+print("|---|---|---:|" + "---:|" * 12)
 for r in rows:
-    print(f"| {r[0]} | {r[1]} | " + " | ".join(fmt(v) for v in r[2:]) + " |")
+    print(f"| {r[0]} | {r[1]} | {r[2]} | " + " | ".join(fmt(v) for v in r[3:]) + " |")

@@ -5,6 +5,10 @@
 # Resumable: rerun to continue an interrupted run (finished runs and evaluations are skipped).
 #
 #   scripts/run_ablations.sh DATA RUNS [KITCHEN_PAIR [TEST_DATA]]
+#
+# NAMES="default ablation-levels3" runs only those (e.g. two invocations side by side on disjoint
+# names, each with RAYON_NUM_THREADS=1); SGNN_BIN=PATH uses that binary instead of building one
+# (so that rebuilding the tree cannot change a comparison half-way).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data=${1:?usage: run_ablations.sh DATA RUNS [KITCHEN_PAIR]}
@@ -12,12 +16,18 @@ runs=${2:?usage: run_ablations.sh DATA RUNS [KITCHEN_PAIR]}
 kitchen=${3:-}
 test_data=${4:-$data}
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/var/tmp/sgnn-target}"
-cargo build -q --bin sgnn
-sgnn="$CARGO_TARGET_DIR/debug/sgnn"
+if [ -n "${SGNN_BIN:-}" ]; then
+  sgnn=$SGNN_BIN
+else
+  cargo build -q --bin sgnn
+  sgnn="$CARGO_TARGET_DIR/debug/sgnn"
+fi
 mkdir -p "$runs"
 # The paper's ablations, then our soft-mask variant (configs/README.md).
-names="default ablation-no-masking ablation-crop-holes ablation-levels3 ablation-ground-truth ablation-original-weight soft-mask"
+all="default ablation-no-masking ablation-crop-holes ablation-levels3 ablation-ground-truth ablation-original-weight soft-mask"
+names=${NAMES:-$all}
 for name in $names; do
+  case " $all " in *" $name "*) ;; *) echo "run_ablations.sh: unknown run $name (one of: $all)" >&2; exit 2 ;; esac
   cfg="$runs/$name.json"
   if [ "$name" = default ]; then
     cp configs/short.json "$cfg"
@@ -49,9 +59,9 @@ PY
   echo "== $name: $runs/$name/eval/summary.md"
 done
 rows=()
-for name in $names; do
+for name in $all; do
   [ -f "$runs/$name/eval/summary.json" ] && rows+=("$name=$runs/$name/eval")
 done
-python3 scripts/ablation_table.py "${rows[@]}" > "$runs/summary.md.tmp"
-mv "$runs/summary.md.tmp" "$runs/summary.md"
+python3 scripts/ablation_table.py "${rows[@]}" > "$runs/summary.md.$$.tmp"
+mv "$runs/summary.md.$$.tmp" "$runs/summary.md"
 echo "wrote $runs/summary.md"

@@ -37,7 +37,7 @@ enum Command {
         /// target.tsdf, from `sgnn data real`); repeat to mix.
         #[arg(long, required_unless_present = "print_config")]
         data: Vec<PathBuf>,
-        /// Run folder: config.json, checkpoints/, latest.json, metrics.jsonl.
+        /// Run folder: config.json, data.json (what it trains on), checkpoints/, latest.json, metrics.jsonl.
         #[arg(short, long, required_unless_present = "print_config")]
         output: Option<PathBuf>,
         /// Continue from the run's latest checkpoint.
@@ -319,6 +319,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 .collect::<Result<_, _>>()?;
             if !log.is_empty() {
                 extras.push(("training/metrics.jsonl".to_string(), log.into_bytes()));
+            }
+            if let Ok(data) = std::fs::read(run.join("data.json")) {
+                extras.push(("training/data.json".to_string(), data));
             }
             if let Ok(png) = std::fs::read(run.join("curves.png")) {
                 extras.push(("training/curves.png".to_string(), png));

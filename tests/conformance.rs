@@ -37,7 +37,7 @@ fn runtime_matches_burn_on_every_level() {
     let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-conformance", std::process::id())));
     let config = tiny();
     let scene = scene(&dir.0);
-    let data = TrainingData { train: vec![scene.clone()], val: vec![] };
+    let data = TrainingData { train: vec![scene.clone()], val: vec![], sources: vec![] };
     let run = dir.0.join("run");
     train(&config, &data, &run, &TrainOptions::default(), &indicatif::ProgressBar::hidden()).expect("train");
     let (model, cfg, state, _) = load_trained(&run).expect("load trained");

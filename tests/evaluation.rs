@@ -205,6 +205,17 @@ fn sgnn_eval_writes_tables_and_renders() {
     let log = std::fs::read_to_string(exported.join("training/metrics.jsonl")).expect("training log in the bundle");
     assert_eq!(log.lines().filter(|l| l.contains("\"train\"")).count(), 8, "one line per iteration");
     assert!(exported.join("training/config.json").is_file() && exported.join("training/curves.png").is_file());
+    // So does what it was trained on: the synthetic source, its generator, a fingerprint.
+    let sources: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(exported.join("training/data.json")).expect("training data in the bundle"))
+            .expect("json");
+    let source = &sources[0];
+    assert_eq!(
+        (source["kind"].as_str(), source["train_scenes"].as_u64(), source["val_scenes"].as_u64()),
+        (Some("synthetic"), Some(1), Some(1))
+    );
+    assert_eq!(source["room_generator_version"].as_u64(), Some(u64::from(sgnn_runtime::scene::ROOM_GENERATOR_VERSION)));
+    assert_eq!(source["fingerprint"].as_str().map(str::len), Some(16), "{source}");
     let eval = |args: &[&std::ffi::OsStr], out: &std::path::Path| -> serde_json::Value {
         let o = std::process::Command::new(sgnn)
             .arg("eval")

@@ -51,7 +51,7 @@ fn max_diff(a: &[f32], b: &[f32]) -> f32 {
 fn dense_stage_agrees_in_burn_tract_and_onnxruntime() {
     let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-onnx", std::process::id())));
     let config = tiny();
-    let data = TrainingData { train: vec![scene(&dir.0)], val: vec![] };
+    let data = TrainingData { train: vec![scene(&dir.0)], val: vec![], sources: vec![] };
     let run = dir.0.join("run");
     train(&config, &data, &run, &TrainOptions::default(), &indicatif::ProgressBar::hidden()).expect("train");
     let (model, _, _, _) = sgnn::export::load_trained(&run).expect("load");

@@ -14,7 +14,9 @@ use sgnn::runtime::scan::{FrameSelection, ScanLayout, ScanWriter};
 use sgnn::runtime::scene::{demo_camera, demo_room, demo_trajectory};
 use sgnn::runtime::sparse::KernelMapCache;
 use sgnn::sparse::SparseTensor;
-use sgnn::train::{ScheduleConfig, TrainConfig, TrainOptions, TrainingData, read_metrics, sgnn_losses, train};
+use sgnn::train::{
+    DataSource, ScheduleConfig, TrainConfig, TrainError, TrainOptions, TrainingData, read_metrics, sgnn_losses, train,
+};
 
 struct Scratch(PathBuf);
 
@@ -172,7 +174,15 @@ fn losses_when_nothing_is_known_masked_and_soft() {
 fn resume_reproduces_an_uninterrupted_run() {
     let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-resume", std::process::id())));
     let config = tiny();
-    let data = TrainingData { train: vec![scene(&dir.0)], val: vec![] };
+    let source = |path: &str, fingerprint: &str| DataSource {
+        path: path.into(),
+        kind: "pair".into(),
+        room_generator_version: None,
+        train_scenes: 1,
+        val_scenes: 0,
+        fingerprint: fingerprint.into(),
+    };
+    let data = TrainingData { train: vec![scene(&dir.0)], val: vec![], sources: vec![source("here", "00000000000000aa")] };
     let bar = indicatif::ProgressBar::hidden();
     let full = dir.0.join("full");
     let s = train(&config, &data, &full, &TrainOptions::default(), &bar).expect("uninterrupted run");
@@ -184,7 +194,12 @@ fn resume_reproduces_an_uninterrupted_run() {
     // A different configuration is refused.
     let other = TrainConfig { learning_rate: 2e-3, ..config.clone() };
     assert!(train(&other, &data, &split, &TrainOptions { resume: true, ..TrainOptions::default() }, &bar).is_err());
-    let s = train(&config, &data, &split, &TrainOptions { resume: true, ..TrainOptions::default() }, &bar).expect("resumed");
+    // Other data is refused; the same data moved to another folder is not.
+    let resume = TrainOptions { resume: true, ..TrainOptions::default() };
+    let other = TrainingData { train: data.train.clone(), val: vec![], sources: vec![source("here", "00000000000000bb")] };
+    assert!(matches!(train(&config, &other, &split, &resume, &bar), Err(TrainError::DataMismatch(_))));
+    let data = TrainingData { train: data.train.clone(), val: vec![], sources: vec![source("moved", "00000000000000aa")] };
+    let s = train(&config, &data, &split, &resume, &bar).expect("resumed");
     assert_eq!((s.started_at, s.step), (4, 8), "resumes from the checkpoint written at the stop");
     let (a, b) = (read_metrics(&full), read_metrics(&split));
     assert_eq!(a.len(), 8);

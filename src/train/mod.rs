@@ -1,6 +1,7 @@
 //! Self-supervised training: losses, progressive growing, the training loop, checkpoints.
 
 mod checkpoint;
+mod data_source;
 mod loss;
 mod loss_plot;
 mod pixel_font;
@@ -10,6 +11,7 @@ mod trainer;
 mod training_data;
 
 pub use checkpoint::{CheckpointError, CheckpointState, latest_checkpoint, load_checkpoint, save_checkpoint};
+pub use data_source::DataSource;
 pub use loss::{Losses, bce_with_logits, log_transform, sgnn_losses};
 pub use loss_plot::{render_curves, write_curves};
 pub use schedule::ScheduleConfig;

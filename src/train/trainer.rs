@@ -17,7 +17,7 @@ use super::{
 };
 use crate::data::{Batch, CropSampler};
 use crate::model::Sgnn;
-use crate::train::{TrainingData, write_curves};
+use crate::train::{DataSource, TrainingData, write_curves};
 
 /// Why training stopped.
 #[derive(Debug, thiserror::Error)]
@@ -42,6 +42,11 @@ pub enum TrainError {
     /// The run folder holds a different configuration.
     #[error("{0}: the run was started with a different configuration; use a new run folder or the same config")]
     ConfigMismatch(PathBuf),
+    /// The run was started on other data (its `data.json` differs).
+    #[error(
+        "{0}: the run was started on other data (scene names or sizes differ); resume it on the same data or use a new run folder"
+    )]
+    DataMismatch(PathBuf),
     /// The run folder already holds a run and `--resume` was not given.
     #[error("{0}: already holds a run (latest.json); pass --resume to continue it or choose another folder")]
     Exists(PathBuf),
@@ -168,7 +173,20 @@ pub fn train(
             return Err(TrainError::ConfigMismatch(config_path));
         }
     }
+    // What the run trains on: a resumed run must see the same scenes (moved folders are fine).
+    let data_path = run.join("data.json");
+    if existing.is_some() {
+        let saved: Option<Vec<DataSource>> = std::fs::read_to_string(&data_path).ok().and_then(|t| serde_json::from_str(&t).ok());
+        if let Some(saved) = saved {
+            let same = saved.len() == data.sources.len() && saved.iter().zip(&data.sources).all(|(a, b)| a.same_data(b));
+            if !same {
+                return Err(TrainError::DataMismatch(data_path));
+            }
+        }
+    }
     sgnn_runtime::atomic_write_bytes(&config_path, config_json.as_bytes()).map_err(io(&config_path))?;
+    let data_json = serde_json::to_string_pretty(&data.sources).unwrap_or_default();
+    sgnn_runtime::atomic_write_bytes(&data_path, data_json.as_bytes()).map_err(io(&data_path))?;
 
     let device = Device::flex().autodiff();
     let mut model = config.model.init(config.seed, &device);

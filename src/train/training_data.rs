@@ -7,6 +7,7 @@ use std::sync::Arc;
 use indicatif::ProgressBar;
 use rayon::prelude::*;
 
+use super::DataSource;
 use crate::data::{SceneGrid, SceneGridError};
 
 /// Why training data could not be loaded.
@@ -50,6 +51,8 @@ pub struct TrainingData {
     pub train: Vec<Arc<SceneGrid>>,
     /// Validation scenes (synthetic `val/` splits).
     pub val: Vec<Arc<SceneGrid>>,
+    /// Where they came from, one entry per source (saved as the run's `data.json`).
+    pub sources: Vec<DataSource>,
 }
 
 fn scene_dirs(split: &Path) -> Result<Vec<PathBuf>, TrainingDataError> {
@@ -69,12 +72,15 @@ fn scene_dirs(split: &Path) -> Result<Vec<PathBuf>, TrainingDataError> {
 impl TrainingData {
     /// Loads every source; `voxel_size` must match the data.
     pub fn load(sources: &[PathBuf], voxel_size: f32, progress: &ProgressBar) -> Result<TrainingData, TrainingDataError> {
-        let (mut train_dirs, mut val_dirs) = (Vec::new(), Vec::new());
+        let (mut train_dirs, mut val_dirs, mut described) = (Vec::new(), Vec::new(), Vec::new());
         for src in sources {
             if src.join("dataset.json").is_file() {
-                train_dirs.extend(scene_dirs(&src.join("train"))?);
-                val_dirs.extend(scene_dirs(&src.join("val"))?);
+                let (train, val) = (scene_dirs(&src.join("train"))?, scene_dirs(&src.join("val"))?);
+                described.push(DataSource::describe(src, "synthetic", &train, &val));
+                train_dirs.extend(train);
+                val_dirs.extend(val);
             } else if src.join("input.tsdf").is_file() && src.join("target.tsdf").is_file() {
+                described.push(DataSource::describe(src, "pair", std::slice::from_ref(src), &[]));
                 train_dirs.push(src.clone());
             } else {
                 return Err(TrainingDataError::NotData(src.clone()));
@@ -96,6 +102,6 @@ impl TrainingData {
                 })
                 .collect()
         };
-        Ok(TrainingData { train: load(&train_dirs)?, val: load(&val_dirs)? })
+        Ok(TrainingData { train: load(&train_dirs)?, val: load(&val_dirs)?, sources: described })
     }
 }
