@@ -6,9 +6,10 @@
 #
 #   scripts/run_ablations.sh DATA RUNS [KITCHEN_PAIR [TEST_DATA]]
 #
-# NAMES="default ablation-levels3" runs only those (e.g. two invocations side by side on disjoint
-# names, each with RAYON_NUM_THREADS=1); SGNN_BIN=PATH uses that binary instead of building one
-# (so that rebuilding the tree cannot change a comparison half-way).
+# NAMES="default ablation-levels3" runs only those, in that order; SGNN_BIN=PATH uses that binary
+# instead of building one (so that rebuilding the tree cannot change a comparison half-way).
+# Two invocations side by side (disjoint NAMES, RAYON_NUM_THREADS=1 each) gain nothing on 2 cores:
+# measured 4.5-5 s/it each with every level, against 2.2-2.5 s/it for one run alone on 2 threads.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data=${1:?usage: run_ablations.sh DATA RUNS [KITCHEN_PAIR]}
