@@ -21,14 +21,14 @@ pub struct DataSource {
     /// Validation scenes taken from this source.
     pub val_scenes: usize,
     /// FNV-1a 64 (hex) over the scenes' names relative to the source and the byte sizes of
-    /// their `input.tsdf` and `target.tsdf`: equal for the same data regenerated elsewhere,
-    /// different for other scenes, another generator or another input-frame selection.
+    /// their `input.tsdf` and `target.tsdf`: equal for the same data regenerated elsewhere, and
+    /// in practice different for other scenes, generators or input-frame selections (file
+    /// sizes, not contents: a change that keeps every size would go unseen).
     pub fingerprint: String,
 }
 
 impl DataSource {
-    /// Describes `path` given the scene folders taken from it (absolute or relative to the
-    /// same root as `path`).
+    /// Describes `path` given the scene folders taken from it (paths below `path`).
     pub(super) fn describe(path: &Path, kind: &str, train: &[PathBuf], val: &[PathBuf]) -> DataSource {
         let room_generator_version = std::fs::read_to_string(path.join("dataset.json"))
             .ok()
