@@ -2,7 +2,9 @@
 """One Markdown table over several `sgnn eval` outputs (scripts/run_ablations.sh): per run, the
 SG-NN model's ℓ1 metrics against the target scans and the ground truth, the share of the GT
 surface it recovers, and the kitchen's ℓ1 — means over scenes, as in each run's summary.md —
-and what each run trained on (the run's data.json beside EVAL_DIR: room generator version and
+a second table with the invention metrics (area-weighted invented surface and completion
+precision against the GT, and the kitchen's agreement with its target scan; "–" for runs
+evaluated before those metrics existed), and what each run trained on (the run's data.json beside EVAL_DIR: room generator version and
 fingerprint; "not recorded" for runs from before data.json existed).
 Fails if the runs were evaluated on different scenes (names or input site counts differ).
 
@@ -40,6 +42,7 @@ def training_data(eval_dir):
 
 
 rows = []
+invention_rows = []
 scene_sets = {}
 for spec in sys.argv[1:]:
     name, path = spec.split("=", 1)
@@ -55,6 +58,10 @@ for spec in sys.argv[1:]:
                    get(syn, "surface", "sgnn", "chamfer_l1"), get(syn, "surface", "sgnn", "accuracy"),
                    get(syn, "surface", "sgnn", "completeness"), get(syn, "surface", "sgnn", "recall_1"), get(real, "vs_target", "sgnn", "unobserved"),
                    get(real, "vs_target", "sgnn", "entire")])
+    invention_rows.append([name, get(syn, "invention", "sgnn", "invented_2"), get(syn, "invention", "sgnn", "completion_precision"),
+                           get(syn, "invention", "sgnn", "f_score_1"), get(syn, "invention", "sgnn", "recall_1"),
+                           get(real, "agreement", "sgnn", "kept"), get(real, "agreement", "sgnn", "contradicted"),
+                           get(real, "agreement", "sgnn", "unverifiable"), get(real, "agreement", "sgnn", "area_ratio")])
 
 
 
@@ -69,3 +76,15 @@ print("| run | trained on | synthetic scenes | ℓ1 vs target: entire | unobserv
 print("|---|---|---:|" + "---:|" * 12)
 for r in rows:
     print(f"| {r[0]} | {r[1]} | {r[2]} | " + " | ".join(fmt(v) for v in r[3:]) + " |")
+
+
+def pct(v):
+    return "–" if v is None else f"{100 * v:.1f} %"
+
+
+print()
+print("| run | invented (> 2 voxels from GT) | completion precision | F@1 (area) | GT surface recovered (area, ≤ 1) "
+      "| kitchen: kept | contradicted | unverifiable | output / target area |")
+print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+for r in invention_rows:
+    print(f"| {r[0]} | {pct(r[1])} | {pct(r[2])} | {fmt(r[3])} | {fmt(r[4])} | {pct(r[5])} | {pct(r[6])} | {pct(r[7])} | {fmt(r[8])} |")

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use sgnn::eval::{Reference, distance_metrics, surface_metrics};
+use sgnn::eval::{Reference, distance_metrics, invention_metrics, point_triangle_distance, scan_agreement, surface_metrics};
 use sgnn::runtime::fusion::{TsdfVolume, VoxelGrid};
 use sgnn::runtime::geometry::UpAlignment;
 use sgnn::runtime::mesh::TriMesh;
@@ -91,6 +91,123 @@ fn surface_metrics_have_the_known_values() {
     assert!(surface_metrics(&TriMesh::default(), &gt, 0.05).is_none());
 }
 
+/// A square of `n`×`n` voxels (0.05 m) in the plane z = `z` metres, two triangles per voxel.
+fn square(z: f32, n: u32) -> TriMesh {
+    let mut m = TriMesh::default();
+    for i in 0..=n {
+        for j in 0..=n {
+            m.positions.push([i as f32 * 0.05, j as f32 * 0.05, z]);
+            m.normals.push([0.0, 0.0, 1.0]);
+        }
+    }
+    for i in 0..n {
+        for j in 0..n {
+            let a = i * (n + 1) + j;
+            m.triangles.push([a, a + n + 1, a + 1]);
+            m.triangles.push([a + 1, a + n + 1, a + n + 2]);
+        }
+    }
+    m
+}
+
+fn merged(parts: &[TriMesh]) -> TriMesh {
+    let mut m = TriMesh::default();
+    for p in parts {
+        let base = m.positions.len() as u32;
+        m.positions.extend(&p.positions);
+        m.normals.extend(&p.normals);
+        m.triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + base)));
+    }
+    m
+}
+
+/// The naive reference: the nearest of a dense barycentric sampling of the triangle.
+fn sampled_distance(p: [f32; 3], t: [[f32; 3]; 3]) -> f64 {
+    let n = 200;
+    let mut best = f64::INFINITY;
+    for i in 0..=n {
+        for j in 0..=(n - i) {
+            let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
+            let q: Vec<f64> = (0..3).map(|k| (1.0 - u - v) * t[0][k] as f64 + u * t[1][k] as f64 + v * t[2][k] as f64).collect();
+            let d = (0..3).map(|k| (p[k] as f64 - q[k]).powi(2)).sum::<f64>().sqrt();
+            best = best.min(d);
+        }
+    }
+    best
+}
+
+#[test]
+fn point_triangle_distance_matches_a_dense_sampling() {
+    let mut rng = sgnn::runtime::SplitMix64::new(7);
+    let mut r = || (rng.unit_f64() * 2.0 - 1.0) as f32;
+    for _ in 0..300 {
+        let t = [[r(), r(), r()], [r(), r(), r()], [r(), r(), r()]];
+        let p = [2.0 * r(), 2.0 * r(), 2.0 * r()];
+        let (exact, naive) = (point_triangle_distance(p, t), sampled_distance(p, t));
+        // The sampling can only be farther, by at most its spacing (edges ≤ 2√3 / 200).
+        assert!(exact <= naive + 1e-6 && naive - exact < 0.02, "{p:?} {t:?}: exact {exact} vs sampled {naive}");
+    }
+    // Degenerate triangles: a point and a segment.
+    let z = [0.0f32; 3];
+    assert!((point_triangle_distance([0.0, 3.0, 4.0], [z, z, z]) - 5.0).abs() < 1e-9);
+    assert!((point_triangle_distance([0.5, 1.0, 0.0], [z, [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]) - 1.0).abs() < 1e-9);
+}
+
+/// Scans of the floor z = 0 over 24×24 voxels (0.05 m): the input observes z ≤ 3 voxels, the
+/// target z ≤ 12 voxels (free space above the floor, distances in voxels).
+fn floor_scans() -> (TsdfVolume, TsdfVolume) {
+    let grid = VoxelGrid { voxel_size: 0.05, alignment: UpAlignment::NONE };
+    let (mut input, mut target) = (TsdfVolume::new(grid, 3.0), TsdfVolume::new(grid, 3.0));
+    for x in -2..26 {
+        for y in -2..26 {
+            for z in -1..=12 {
+                target.set_fused([x, y, z], z as f32, 1.0).expect("in range");
+                if z <= 3 {
+                    input.set_fused([x, y, z], z as f32, 1.0).expect("in range");
+                }
+            }
+        }
+    }
+    (input, target)
+}
+
+#[test]
+fn invention_metrics_have_the_known_values() {
+    let (input, target) = floor_scans();
+    let floor = square(0.0, 20);
+    // The floor itself: nothing invented, everything recovered, all of it where the input looked.
+    let m = invention_metrics(&floor, &floor, &floor, &input, &target).expect("non-empty");
+    assert_eq!((m.invented_1, m.invented_2, m.recall_1, m.f_score_1), (0.0, 0.0, 1.0, 1.0), "{m:?}");
+    assert_eq!((m.completed_share, m.completion_precision), (0.0, None));
+    assert!((m.area_m2 - 1.0).abs() < 1e-6 && (m.regions[0].area_share - 1.0).abs() < 1e-9);
+    // A second layer 1.5 voxels above: invented at 1 voxel, not at 2.
+    let double = merged(&[floor.clone(), square(0.075, 20)]);
+    let m = invention_metrics(&double, &floor, &floor, &input, &target).expect("non-empty");
+    assert!((m.invented_1 - 0.5).abs() < 1e-9 && m.invented_2 == 0.0, "{m:?}");
+    assert!((m.f_score_1 - 2.0 / 3.0).abs() < 1e-9, "precision 1/2, recall 1: {m:?}");
+    // Planes 10 voxels up (only the target looked there) and 20 up (nobody looked): each a third of
+    // the surface, all invented, all added beyond the input's surface.
+    let far = merged(&[floor.clone(), square(0.5, 20), square(1.0, 20)]);
+    let m = invention_metrics(&far, &floor, &floor, &input, &target).expect("non-empty");
+    let third = 1.0 / 3.0;
+    assert!((m.invented_2 - 2.0 * third).abs() < 1e-9 && (m.completed_share - 2.0 * third).abs() < 1e-9, "{m:?}");
+    assert_eq!(m.completion_precision, Some(0.0));
+    for (r, precision) in [(0, 1.0), (1, 0.0), (2, 0.0)] {
+        assert!((m.regions[r].area_share - third).abs() < 1e-9, "region {r}: {m:?}");
+        assert_eq!(m.regions[r].precision_2, Some(precision), "region {r}");
+    }
+    // The same surface has no ground truth to check against on a real pair: the target saw the
+    // plane at 10 voxels as free (contradicted) and never saw the one at 20 (unverifiable).
+    let a = scan_agreement(&far, &floor, &floor, &target).expect("non-empty");
+    assert!((a.contradicted - third).abs() < 1e-9 && (a.unverifiable - third).abs() < 1e-9, "{a:?}");
+    assert!(a.kept == 1.0 && (a.area_ratio.expect("target surface") - 3.0).abs() < 1e-6, "{a:?}");
+    // An output that lost half of the input's floor keeps half of it.
+    let half = square(0.0, 10);
+    let a = scan_agreement(&half, &floor, &floor, &target).expect("non-empty");
+    assert!(a.kept > 0.24 && a.kept < 0.32, "a quarter of the area, plus the 1-voxel margin (0.55²): {a:?}");
+    assert!(invention_metrics(&TriMesh::default(), &floor, &floor, &input, &target).is_none());
+}
+
 #[test]
 fn sgnn_eval_writes_tables_and_renders() {
     let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-eval", std::process::id())));
@@ -119,10 +236,27 @@ fn sgnn_eval_writes_tables_and_renders() {
         serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary.json")).expect("json");
     assert_eq!((summary["data"].as_str(), summary["split"].as_str()), (data.to_str(), Some("test")), "the settings are recorded");
     let md = std::fs::read_to_string(out.join("summary.md")).expect("summary.md");
-    for needle in ["| input |", "| sgnn |", "| target |", "ground truth", "unobserved"] {
+    for needle in [
+        "| input |",
+        "| sgnn |",
+        "| target |",
+        "ground truth",
+        "unobserved",
+        "Invented surface",
+        "completion precision",
+        "unverifiable",
+        "| blended |",
+    ] {
         assert!(md.contains(needle), "summary.md lacks {needle:?}:\n{md}");
     }
     assert!(out.join("scenes/scene_0002.json").is_file());
+    let scene: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("scenes/scene_0002.json")).expect("scene json")).expect("json");
+    let (input_invented, input_kept) =
+        (scene["invention"]["input"]["invented_2"].as_f64(), scene["agreement"]["input"]["kept"].as_f64());
+    assert!(input_invented.is_some_and(|v| v < 0.3), "the input scan is mostly true surface: {}", scene["invention"]);
+    assert_eq!(input_kept, Some(1.0), "the input keeps all of itself");
+    assert!(scene["agreement"]["sgnn"]["unverifiable"].as_f64().is_some_and(|v| (0.0..=1.0).contains(&v)));
     assert!(out.join("renders/scene_0002.png").is_file());
     let o = std::process::Command::new(sgnn).arg("eval").arg("-m").arg(&bundle).arg("-o").arg(&out).output().expect("run");
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nothing to evaluate"));

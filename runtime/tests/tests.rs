@@ -6,6 +6,7 @@
 
 mod support;
 
+mod blend;
 mod cli;
 mod fusion_analytic;
 mod gltf_output;
@@ -20,3 +21,4 @@ mod sensor_model;
 mod shipped_model;
 mod sparse_conv;
 mod tsdf_file;
+mod up_estimate;

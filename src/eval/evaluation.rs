@@ -6,14 +6,17 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use sgnn_runtime::bundle::{Bundle, complete_volume, predicted_volume, scene_input};
+use sgnn_runtime::bundle::{Bundle, blend_completion, complete_volume, predicted_volume, scene_input};
 
 use crate::model::Sgnn;
 use sgnn_runtime::fusion::{BLOCK_SIZE, TsdfVolume};
 use sgnn_runtime::mesh::{TriMesh, View, marching_cubes, render_panels};
 use sgnn_runtime::tsdf::read_tsdf;
 
-use super::{DistanceMetrics, PoissonBaseline, Reference, SurfaceMetrics, distance_metrics, surface_metrics};
+use super::{
+    DistanceMetrics, InventionMetrics, PoissonBaseline, Reference, ScanAgreement, SurfaceMetrics, distance_metrics,
+    invention_metrics, scan_agreement, surface_metrics,
+};
 
 /// Why an evaluation failed.
 #[derive(Debug, thiserror::Error)]
@@ -59,6 +62,13 @@ pub struct SceneEval {
     pub vs_ground_truth_all: BTreeMap<String, DistanceMetrics>,
     /// Surface metrics against the ground truth, per method (including the target scan).
     pub surface: BTreeMap<String, SurfaceMetrics>,
+    /// Invented surface against the ground truth, area-weighted, per method (including the
+    /// target scan).
+    #[serde(default)]
+    pub invention: BTreeMap<String, InventionMetrics>,
+    /// Agreement with the input and target scans (no ground truth needed), per method.
+    #[serde(default)]
+    pub agreement: BTreeMap<String, ScanAgreement>,
 }
 
 fn target_box(target: &TsdfVolume) -> ([i32; 3], [i32; 3]) {
@@ -152,6 +162,8 @@ impl SceneData {
             vs_ground_truth: BTreeMap::new(),
             vs_ground_truth_all: BTreeMap::new(),
             surface: BTreeMap::new(),
+            invention: BTreeMap::new(),
+            agreement: BTreeMap::new(),
         }
     }
 
@@ -169,10 +181,18 @@ impl SceneData {
     }
 
     fn score_surface(&self, name: &str, mesh: Option<&TriMesh>, out: &mut SceneEval) {
-        if let (Some(m), Some(mg)) = (mesh, &self.meshes.2)
-            && let Some(s) = surface_metrics(m, mg, self.target.grid().voxel_size)
-        {
-            out.surface.insert(name.into(), s);
+        let Some(m) = mesh else { return };
+        let (mi, mt) = (&self.meshes.0, &self.meshes.1);
+        if let Some(mg) = &self.meshes.2 {
+            if let Some(s) = surface_metrics(m, mg, self.target.grid().voxel_size) {
+                out.surface.insert(name.into(), s);
+            }
+            if let Some(i) = invention_metrics(m, mg, mi, &self.input, &self.target) {
+                out.invention.insert(name.into(), i);
+            }
+        }
+        if let Some(a) = scan_agreement(m, mi, mt, &self.target) {
+            out.agreement.insert(name.into(), a);
         }
     }
 
@@ -189,8 +209,9 @@ impl SceneData {
 }
 
 /// Evaluates a model on the scene folder `dir` (`input.tsdf`, `target.tsdf`, optional
-/// `gt.tsdf`) against the input scan (and Poisson, if given) as baselines; writes a render to
-/// `render` if given.
+/// `gt.tsdf`) against the input scan (and Poisson, if given) as baselines, and the blended
+/// output (`blended`: the input's own values wherever it observed, the model's only where it
+/// did not, as `sgnn-infer complete` writes); writes a render to `render` if given.
 pub fn evaluate_scene(
     completer: &Completer<'_>,
     dir: &Path,
@@ -199,9 +220,15 @@ pub fn evaluate_scene(
 ) -> Result<SceneEval, EvalError> {
     let scene = SceneData::load(dir)?;
     let tau = completer.truncation();
-    let (mut out, _, mp) = scene.evaluate_model(completer)?;
+    let (mut out, pred, mp) = scene.evaluate_model(completer)?;
     let (mi, mt, mg) = (&scene.meshes.0, &scene.meshes.1, scene.meshes.2.as_ref());
     scene.score("input", &scene.input, Some(mi), tau, &mut out);
+    // What `sgnn-infer complete` writes when the scan is at the model's voxel size or finer: the
+    // scan's own values wherever it observed, the network's only where it did not.
+    let mut blended = scene.input.clone();
+    blend_completion(&mut blended, &pred).map_err(|e| scene.err(e.to_string()))?;
+    let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
+    scene.score("blended", &blended, Some(&mb), tau, &mut out);
     scene.score_surface("target", Some(mt), &mut out);
     if let Some((p, work)) = poisson {
         let (m, v) = p.run(mi, *scene.input.grid(), tau, scene.lo, scene.hi, work).map_err(|e| scene.err(e))?;
@@ -286,5 +313,82 @@ pub fn summary_table(scenes: &[SceneEval], kind: &str) -> String {
         }
         out.push('\n');
     }
+    out.push_str(&invention_table(&scenes));
+    out.push_str(&agreement_table(&scenes));
     out
+}
+
+fn methods_of<'a, T: 'a>(scenes: &[&'a SceneEval], get: impl Fn(&'a SceneEval) -> &'a BTreeMap<String, T>) -> Vec<String> {
+    let mut m: Vec<String> = scenes.iter().flat_map(|s| get(s).keys().cloned()).collect();
+    m.sort();
+    m.dedup();
+    m
+}
+
+fn percent(v: Option<f64>) -> String {
+    // Small shares (the contradicted surface) keep two decimals.
+    v.map_or("–".into(), |x| if x.abs() < 0.01 { format!("{:.2} %", 100.0 * x) } else { format!("{:.1} %", 100.0 * x) })
+}
+
+/// Invented surface against the ground truth (area-weighted means over scenes).
+fn invention_table(scenes: &[&SceneEval]) -> String {
+    let ms = methods_of(scenes, |s| &s.invention);
+    if ms.is_empty() {
+        return String::new();
+    }
+    let mut t = String::from(
+        "Invented surface against the ground truth (area-weighted; invented = farther than 1 / 2 voxels from the GT surface; \
+         completion precision = of the surface farther than 2 voxels from the input's, the share within 2 voxels of the GT; \
+         regions by where the surface lies: observed by the input / only by the target / by neither, each as share of the \
+         surface and its precision at 2 voxels)\n\n\
+         | method | invented > 1 | invented > 2 | recall ≤ 1 | F@1 (area) | F@2 (area) | added | completion precision | input observed | target only | neither |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for m in ms {
+        let col = |f: &dyn Fn(&InventionMetrics) -> Option<f64>| mean(scenes.iter().map(|s| s.invention.get(&m).and_then(f)));
+        let region = |r: usize| {
+            format!("{} ({})", percent(col(&|i| Some(i.regions[r].area_share))), percent(col(&|i| i.regions[r].precision_2)))
+        };
+        t.push_str(&format!(
+            "| {m} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            percent(col(&|i| Some(i.invented_1))),
+            percent(col(&|i| Some(i.invented_2))),
+            cell(col(&|i| Some(i.recall_1))),
+            cell(col(&|i| Some(i.f_score_1))),
+            cell(col(&|i| Some(i.f_score_2))),
+            percent(col(&|i| Some(i.completed_share))),
+            percent(col(&|i| i.completion_precision)),
+            region(0),
+            region(1),
+            region(2),
+        ));
+    }
+    t.push('\n');
+    t
+}
+
+/// Agreement with the scans, no ground truth needed (means over scenes).
+fn agreement_table(scenes: &[&SceneEval]) -> String {
+    let ms = methods_of(scenes, |s| &s.agreement);
+    if ms.is_empty() {
+        return String::new();
+    }
+    let mut t = String::from(
+        "Agreement with the scans (area-weighted; kept = share of the input's surface within 1 voxel of the output; \
+         contradicted = output surface in space the target saw as empty; unverifiable = output surface where the target \
+         observed nothing)\n\n| method | kept | contradicted | unverifiable | output / target area | output area (m²) |\n|---|---|---|---|---|---|\n",
+    );
+    for m in ms {
+        let col = |f: &dyn Fn(&ScanAgreement) -> Option<f64>| mean(scenes.iter().map(|s| s.agreement.get(&m).and_then(f)));
+        t.push_str(&format!(
+            "| {m} | {} | {} | {} | {} | {} |\n",
+            percent(col(&|a| Some(a.kept))),
+            percent(col(&|a| Some(a.contradicted))),
+            percent(col(&|a| Some(a.unverifiable))),
+            cell(col(&|a| a.area_ratio)),
+            cell(col(&|a| Some(a.area_m2))),
+        ));
+    }
+    t.push('\n');
+    t
 }

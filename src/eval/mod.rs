@@ -1,14 +1,19 @@
-//! Evaluation: the paper's ℓ1 metrics, surface metrics against ground truth, per-scene results
-//! and summary tables.
+//! Evaluation: the paper's ℓ1 metrics, surface metrics against ground truth, invented surface and
+//! agreement with the scans, per-scene results and summary tables.
 
 mod calibration;
 mod distance_metrics;
 mod evaluation;
+mod invention_metrics;
 mod poisson_baseline;
 mod surface_metrics;
 
 pub use calibration::{CalibrateError, Calibration, Objective, ThresholdResult, calibrate, calibration_table, threshold_result};
 pub use distance_metrics::{DistanceMetrics, Reference, distance_metrics, unsigned_distance};
 pub use evaluation::{Completer, EvalError, SceneData, SceneEval, evaluate_scene, summary_table};
+pub use invention_metrics::{
+    InventionMetrics, Region, RegionShare, ScanAgreement, TriangleDistance, invention_metrics, point_triangle_distance,
+    scan_agreement,
+};
 pub use poisson_baseline::PoissonBaseline;
 pub use surface_metrics::{MAX_DISTANCE_VOXELS, SurfaceMetrics, surface_metrics};

@@ -159,3 +159,37 @@ pub fn annotate_mesh(mesh: &mut crate::mesh::TriMesh, done: &Completion, input: 
     mesh.scalars.push(("CONFIDENCE".into(), confidence));
     mesh.scalars.push(("OBSERVED".into(), observed));
 }
+
+/// A completed surface split by what the input scan observed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SurfaceAreas {
+    /// Area of the triangles whose centre lies in a voxel the input observed (near a surface or
+    /// as free space), square metres.
+    pub observed_m2: f64,
+    /// Area of the rest: geometry the network completed where the input saw nothing.
+    pub completed_m2: f64,
+}
+
+/// Splits `mesh` (metres, voxel centres at `index · voxel_size`) by whether the voxel nearest
+/// each triangle's centre was observed (`observed(voxel)`): observed area or completed area.
+pub fn surface_areas(mesh: &crate::mesh::TriMesh, voxel_size: f32, observed: impl Fn([i32; 3]) -> bool) -> SurfaceAreas {
+    let mut areas = SurfaceAreas::default();
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let [a, b, c] = tri.map(|i| mesh.positions[i as usize]);
+        let centre = [0, 1, 2].map(|k| ((a[k] + b[k] + c[k]) / 3.0 / voxel_size).round() as i32);
+        let n = mesh.face_normal(t);
+        let area = 0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if observed(centre) {
+            areas.observed_m2 += area;
+        } else {
+            areas.completed_m2 += area;
+        }
+    }
+    areas
+}
+
+/// [`surface_areas`] by an input scan's known states: observed where the input saw the voxel
+/// near a surface or as free space, completed where it is unobserved or only behind a surface.
+pub fn input_surface_areas(mesh: &crate::mesh::TriMesh, input: &TsdfVolume) -> SurfaceAreas {
+    surface_areas(mesh, input.grid().voxel_size, |v| input.get(v).known_state() != crate::fusion::KnownState::Unobserved)
+}

@@ -2,6 +2,7 @@
 //! coarse stage as ONNX (run through tract), and the sparse weights in safetensors (batch norm
 //! folded, GEMM layout); and the executor that runs a plan on one scene.
 
+mod blend;
 #[allow(clippy::module_inception)]
 mod bundle;
 mod chunked;
@@ -12,9 +13,13 @@ mod golden;
 mod manifest;
 mod weights;
 
+pub use blend::{BlendError, BlendStats, annotate_blended, blend_completion, voxel_ratio};
 pub use bundle::{Bundle, BundleError, validate_plan};
 pub use chunked::{chunk_layout, complete_volume_chunked};
-pub use completion::{CompleteError, Completion, SceneInput, annotate_mesh, complete_volume, predicted_volume, scene_input};
+pub use completion::{
+    CompleteError, Completion, SceneInput, SurfaceAreas, annotate_mesh, complete_volume, input_surface_areas, predicted_volume,
+    scene_input, surface_areas,
+};
 pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};
 pub use golden::{Golden, GoldenLevel};

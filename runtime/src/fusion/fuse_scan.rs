@@ -57,31 +57,54 @@ pub fn fuse_scan(
     alignment: UpAlignment,
     progress: &ProgressBar,
 ) -> Result<(TsdfVolume, FusionReport), FuseScanError> {
-    let mut integrator = Integrator::new(params, alignment)?;
+    let mut out = fuse_scan_multi(scan, selection, &[params], alignment, progress)?;
+    out.pop().ok_or(FuseScanError::NoFrames { selection: *selection, available: scan.frames.len() })
+}
+
+/// Fuses the same frames into one volume per entry of `params` (e.g. two voxel sizes), decoding
+/// each depth image once. Each volume is what [`fuse_scan`] with its parameters gives; the
+/// reports share the decoding time.
+pub fn fuse_scan_multi(
+    scan: &Scan,
+    selection: &FrameSelection,
+    params: &[FusionParams],
+    alignment: UpAlignment,
+    progress: &ProgressBar,
+) -> Result<Vec<(TsdfVolume, FusionReport)>, FuseScanError> {
+    let mut integrators = params.iter().map(|&p| Integrator::new(p, alignment)).collect::<Result<Vec<_>, _>>()?;
     let chosen = selection.select(scan.frames.len());
     if chosen.is_empty() {
         return Err(FuseScanError::NoFrames { selection: *selection, available: scan.frames.len() });
     }
     progress.set_length(chosen.len() as u64);
-    let (mut seconds_load, mut seconds_integrate) = (0.0, 0.0);
+    let mut seconds_load = 0.0;
+    let mut seconds_integrate = vec![0.0; integrators.len()];
     for batch in chosen.chunks(DECODE_BATCH) {
         let t = Instant::now();
         let images = batch.par_iter().map(|&i| scan.load_depth(&scan.frames[i])).collect::<Result<Vec<_>, _>>()?;
         seconds_load += t.elapsed().as_secs_f64();
-        let t = Instant::now();
         for (&i, image) in batch.iter().zip(&images) {
-            integrator.integrate(image, &scan.intrinsics, &scan.frames[i].pose);
+            for (integrator, seconds) in integrators.iter_mut().zip(&mut seconds_integrate) {
+                let t = Instant::now();
+                integrator.integrate(image, &scan.intrinsics, &scan.frames[i].pose);
+                *seconds += t.elapsed().as_secs_f64();
+            }
             progress.inc(1);
         }
-        seconds_integrate += t.elapsed().as_secs_f64();
     }
-    let report = FusionReport {
-        frames_used: chosen.len(),
-        frames_unselected: scan.frames.len() - chosen.len(),
-        frames_skipped: scan.skipped.len(),
-        seconds_load,
-        seconds_integrate,
-        phases: integrator.timings(),
-    };
-    Ok((integrator.into_volume(), report))
+    Ok(integrators
+        .into_iter()
+        .zip(seconds_integrate)
+        .map(|(integrator, seconds_integrate)| {
+            let report = FusionReport {
+                frames_used: chosen.len(),
+                frames_unselected: scan.frames.len() - chosen.len(),
+                frames_skipped: scan.skipped.len(),
+                seconds_load,
+                seconds_integrate,
+                phases: integrator.timings(),
+            };
+            (integrator.into_volume(), report)
+        })
+        .collect())
 }

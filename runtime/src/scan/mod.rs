@@ -1,4 +1,5 @@
-//! RGB-D scan readers: depth images, poses, intrinsics, four folder layouts, frame subsets.
+//! RGB-D scan readers: depth images, poses, intrinsics, four folder layouts, frame subsets, and
+//! the up direction estimated from the cameras and the floor.
 
 mod depth_image;
 mod frame_selection;
@@ -8,6 +9,7 @@ mod scan_layout;
 mod scan_writer;
 mod text_matrix;
 mod tum;
+mod up_estimate;
 
 pub use depth_image::{DepthEncoding, DepthImage, DepthImageError};
 pub use frame_selection::{DEFAULT_SELECTION_SEED, FrameSelection, FrameSelectionError};
@@ -16,3 +18,4 @@ pub use scan_layout::ScanLayout;
 pub use scan_writer::{ScanWriteError, ScanWriter};
 pub use text_matrix::{read_camera_matrix, read_gravity, read_numbers};
 pub use tum::{FREIBURG_INTRINSICS, TUM_DEPTH_SCALE, TUM_MAX_TIME_DIFFERENCE, freiburg_camera};
+pub use up_estimate::{UP_ESTIMATE_FRAMES, UpEstimate, estimate_scan_up, estimate_up, up_from_cameras};

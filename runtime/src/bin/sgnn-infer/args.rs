@@ -51,8 +51,14 @@ pub struct RenderArgs {
 
 #[derive(Debug, Args)]
 pub struct CompleteArgs {
-    /// A scan folder (any layout `fuse` reads; fused at the model's voxel size) or a .tsdf file.
+    /// A scan folder (any layout `fuse` reads) or a .tsdf file at the model's voxel size.
     pub input: PathBuf,
+    /// Output voxel size for scan folders, metres: the scan is fused at this size and meshed
+    /// as measured wherever it observed, with the network's completion (run at the model's own
+    /// voxel size, an integer multiple of this one) only where it did not. The model's voxel
+    /// size gives the network's raw output everywhere.
+    #[arg(long, default_value_t = 0.02)]
+    pub voxel_size: f32,
     /// The model bundle folder (manifest.json, dense.onnx, sparse.safetensors).
     #[arg(short, long)]
     pub model: PathBuf,
@@ -77,7 +83,8 @@ pub struct CompleteArgs {
     /// Frames to fuse (scan folders only; see `fuse --help`).
     #[arg(long, default_value = "all")]
     pub frames: String,
-    /// Up direction for scan folders (see `fuse --help`).
+    /// Up direction for scan folders (see `fuse --help`); default `auto`: estimated from the
+    /// cameras and the floor, since the model learnt rooms with +z up. `none` keeps the world axes.
     #[arg(long)]
     pub up: Option<String>,
     /// Force a scan layout.
@@ -134,7 +141,8 @@ pub struct FuseArgs {
     #[arg(long, default_value = "all")]
     pub frames: String,
     /// Up direction: a file holding the gravity vector (pointing down, like 7-Scenes'
-    /// gravity-direction.txt) or an up vector x,y,z. Without it the world axes are kept.
+    /// gravity-direction.txt), an up vector x,y,z, `auto` (estimated from the cameras' x axes,
+    /// refined by the horizontal surfaces) or `none`. Without it the world axes are kept.
     #[arg(long)]
     pub up: Option<String>,
     /// Force a layout instead of detecting it.

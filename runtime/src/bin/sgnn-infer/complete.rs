@@ -4,13 +4,16 @@ use std::time::Instant;
 
 use anyhow::Context;
 use serde_json::json;
-use sgnn_runtime::bundle::{Bundle, annotate_mesh, complete_volume, complete_volume_chunked};
-use sgnn_runtime::fusion::{FusionParams, fuse_scan};
+use sgnn_runtime::bundle::{
+    Bundle, annotate_blended, annotate_mesh, blend_completion, complete_volume, complete_volume_chunked, input_surface_areas,
+    surface_areas, voxel_ratio,
+};
+use sgnn_runtime::fusion::{FusionParams, fuse_scan_multi};
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
 use sgnn_runtime::tsdf::{read_tsdf, write_tsdf};
 
 use crate::args::CompleteArgs;
-use crate::fuse::{layout, parse_intrinsics, parse_up};
+use crate::fuse::{UpChoice, choose_up, layout, parse_intrinsics};
 use crate::mesh::{extract, mesh_rows, write_mesh};
 use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress, spinner, write_summary};
 
@@ -28,7 +31,17 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let seconds_load_model = t.elapsed().as_secs_f64();
     let m = &bundle.manifest;
     let t = Instant::now();
-    let (input, source) = if a.input.is_dir() {
+    let mut up_choice: Option<UpChoice> = None;
+    let (input, mut fine, source) = if a.input.is_dir() {
+        let k = voxel_ratio(m.voxel_size_m, a.voxel_size).ok_or_else(|| {
+            anyhow::anyhow!(
+                "--voxel-size {} m: the model runs at {} m, which must be a whole multiple of the output voxel size (e.g. {} or {})",
+                a.voxel_size,
+                m.voxel_size_m,
+                m.voxel_size_m,
+                m.voxel_size_m / 2.0
+            )
+        })?;
         let params =
             FusionParams { voxel_size: m.voxel_size_m, truncation_voxels: m.truncation_voxels, ..FusionParams::default() };
         let selection: FrameSelection = a.frames.parse()?;
@@ -39,12 +52,25 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             ..ScanOptions::default()
         };
         let scan = Scan::open(&a.input, &options)?;
+        let choice = choose_up(a.up.as_deref(), true, &scan, &selection)?;
+        let up = choice.alignment;
+        up_choice = Some(choice);
+        let mut all = vec![params];
+        if k > 1 {
+            all.push(FusionParams { voxel_size: a.voxel_size, ..params });
+        }
         let bar = progress(quiet, "fusing");
-        let (v, report) = fuse_scan(&scan, &selection, params, parse_up(a.up.as_deref())?, &bar).context("fusion failed")?;
+        let mut fused = fuse_scan_multi(&scan, &selection, &all, up, &bar).context("fusion failed")?;
         bar.finish_and_clear();
-        (v, format!("{} ({} frames fused at {} m)", a.input.display(), report.frames_used, m.voxel_size_m))
+        let fine = if k > 1 { fused.pop().map(|(f, _)| f) } else { None };
+        let (v, report) = fused.pop().context("fusion returned no volume")?;
+        let sizes = if k > 1 { format!("{} m and {} m", a.voxel_size, m.voxel_size_m) } else { format!("{} m", m.voxel_size_m) };
+        (v, fine, format!("{} ({} frames fused at {sizes})", a.input.display(), report.frames_used))
     } else {
-        (read_tsdf(&a.input)?.volume, a.input.display().to_string())
+        if a.up.is_some() {
+            anyhow::bail!("--up applies to scan folders; {} was fused with its own up direction", a.input.display());
+        }
+        (read_tsdf(&a.input)?.volume, None, a.input.display().to_string())
     };
     let seconds_input = t.elapsed().as_secs_f64();
     let spin = spinner(quiet, "completing");
@@ -61,18 +87,34 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         a.input.display(),
         m.occupancy_logit_threshold
     );
+    let blend = match fine.as_mut() {
+        Some(f) => {
+            spin.set_message("blending");
+            Some(blend_completion(f, &done.volume).context("blending the completion into the scan")?)
+        }
+        None => None,
+    };
+    let seconds_blend = t.elapsed().as_secs_f64() - seconds_complete;
     spin.set_message("marching cubes");
     let t = Instant::now();
-    let mut mesh = extract(&done.volume, a.color)?;
+    let out_volume = fine.as_ref().unwrap_or(&done.volume);
+    let mut mesh = extract(out_volume, a.color)?;
     if a.attributes {
-        annotate_mesh(&mut mesh, &done, &input);
+        match (&fine, &blend) {
+            (Some(f), Some(b)) => annotate_blended(&mut mesh, &done, f, b),
+            _ => annotate_mesh(&mut mesh, &done, &input),
+        }
     }
+    let areas = match (&fine, &blend) {
+        (Some(f), Some(b)) => surface_areas(&mesh, f.grid().voxel_size, |v| b.from_scan(f, v)),
+        _ => input_surface_areas(&mesh, &input),
+    };
     let seconds_mesh = t.elapsed().as_secs_f64();
     spin.set_message("writing");
     write_mesh(&a.output, &ext, &mesh)?;
     if let Some(p) = &a.save_tsdf {
         let src = json!({ "input": source, "model": a.model.display().to_string(), "generator": crate::mesh::GENERATOR });
-        write_tsdf(p, &done.volume, src)?;
+        write_tsdf(p, out_volume, src)?;
     }
     spin.finish_and_clear();
     let r = &done.result;
@@ -98,6 +140,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             ),
         ),
         ("levels", per_level.join(", ")),
+        ("up", up_choice.as_ref().map_or_else(|| "as fused in the .tsdf".into(), UpChoice::text)),
         (
             "kernel maps",
             format!(
@@ -107,12 +150,34 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         ),
         ("predicted", format!("{surface} voxels at full resolution")),
     ];
+    if let Some(b) = &blend {
+        rows.push((
+            "blend",
+            format!(
+                "{} m scan where it observed, the {} m completion elsewhere ({} voxels filled, {:.2} s)",
+                out_volume.grid().voxel_size,
+                m.voxel_size_m,
+                b.completed_voxels,
+                seconds_blend
+            ),
+        ));
+    }
     rows.extend(mesh_rows(&mesh));
+    let total = (areas.observed_m2 + areas.completed_m2).max(f64::MIN_POSITIVE);
+    rows.push((
+        "surface",
+        format!(
+            "{:.2} m² where the input observed, {:.2} m² completed ({:.1} % of the surface)",
+            areas.observed_m2,
+            areas.completed_m2,
+            100.0 * areas.completed_m2 / total
+        ),
+    ));
     let stages: Vec<String> = r.stages.iter().map(|(n, s)| format!("{n} {s:.3} s")).collect();
     rows.push((
         "time",
         format!(
-            "{:.2} s total: model {seconds_load_model:.2} s, input {seconds_input:.2} s, network {seconds_complete:.2} s ({}), mesh {seconds_mesh:.2} s",
+            "{:.2} s total: model {seconds_load_model:.2} s, input {seconds_input:.2} s, network {seconds_complete:.2} s ({}), blend {seconds_blend:.2} s, mesh {seconds_mesh:.2} s",
             started.elapsed().as_secs_f64(),
             stages.join(", ")
         ),
@@ -130,16 +195,23 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "dims": done.dims,
             "origin": done.origin,
             "input_sites": done.input_sites,
+            "up": up_choice.as_ref().map(UpChoice::json),
             "occupancy_logit_threshold": m.occupancy_logit_threshold,
             "levels": r.levels.iter().map(|l| json!({"level": l.level, "candidates": l.set.len()})).collect::<Vec<_>>(),
             "predicted_voxels": surface,
             "triangles": mesh.triangle_count(),
+            "observed_area_m2": areas.observed_m2,
+            "completed_area_m2": areas.completed_m2,
             "stages": r.stages.iter().map(|(n, s)| json!({"stage": n, "seconds": s})).collect::<Vec<_>>(),
             "kernel_maps": json!({"built": r.kernel_maps.builds, "reused": r.kernel_maps.hits, "build_seconds": r.kernel_maps.build_seconds}),
             "seconds_load_model": seconds_load_model,
             "seconds_input": seconds_input,
             "seconds_network": seconds_complete,
+            "seconds_blend": seconds_blend,
             "seconds_mesh": seconds_mesh,
+            "voxel_size_m": out_volume.grid().voxel_size,
+            "model_voxel_size_m": m.voxel_size_m,
+            "blended_voxels": blend.as_ref().map(|b| b.completed_voxels),
             "seconds": started.elapsed().as_secs_f64(),
             "threads": rayon::current_num_threads(),
             "peak_rss_bytes": peak,

@@ -7,7 +7,10 @@ use anyhow::{Context, anyhow, bail};
 use serde_json::json;
 use sgnn_runtime::fusion::{FusionParams, TsdfVolume, fuse_scan};
 use sgnn_runtime::geometry::{UpAlignment, Vec3};
-use sgnn_runtime::scan::{FrameSelection, Scan, ScanLayout, ScanOptions, freiburg_camera, read_camera_matrix, read_gravity};
+use sgnn_runtime::scan::{
+    FrameSelection, Scan, ScanLayout, ScanOptions, UpEstimate, estimate_scan_up, freiburg_camera, read_camera_matrix,
+    read_gravity,
+};
 use sgnn_runtime::tsdf::write_tsdf;
 
 use crate::args::{FuseArgs, FusionArgs, LayoutArg};
@@ -40,8 +43,61 @@ pub fn parse_up(up: Option<&str>) -> anyhow::Result<UpAlignment> {
     if path.is_file() {
         return Ok(read_gravity(path)?);
     }
-    let v = parse_vector(s).ok_or_else(|| anyhow!("--up {s:?}: neither a file nor an up vector x,y,z"))?;
+    let v = parse_vector(s).ok_or_else(|| anyhow!("--up {s:?}: not a file, an up vector x,y,z, auto or none"))?;
     UpAlignment::from_up(v).ok_or_else(|| anyhow!("--up {s:?}: the up vector is zero or not finite"))
+}
+
+/// How the up direction was chosen, for the summary.
+pub struct UpChoice {
+    pub alignment: UpAlignment,
+    pub estimate: Option<UpEstimate>,
+}
+
+impl UpChoice {
+    pub fn text(&self) -> String {
+        match &self.estimate {
+            Some(e) => format!(
+                "{} (estimated: cameras' x axes, confidence {:.3}, refined by {:.1}° on {} horizontal-surface normals)",
+                up_text(&self.alignment),
+                e.camera_confidence,
+                e.refinement_degrees,
+                e.plane_support
+            ),
+            None => up_text(&self.alignment),
+        }
+    }
+
+    pub fn json(&self) -> serde_json::Value {
+        json!({
+            "up": self.alignment.up.map(|u| [u.x, u.y, u.z]),
+            "source": if self.estimate.is_some() { "estimated" } else if self.alignment.up.is_some() { "given" } else { "world axes" },
+            "estimate": self.estimate.map(|e| json!({
+                "from_cameras": [e.from_cameras.x, e.from_cameras.y, e.from_cameras.z],
+                "camera_confidence": e.camera_confidence,
+                "plane_support": e.plane_support,
+                "refinement_degrees": e.refinement_degrees,
+                "plane_spread_degrees": e.plane_spread_degrees,
+            })),
+        })
+    }
+}
+
+/// `--up` for a scan: `auto` estimates it from the selected frames (also when `up` is absent
+/// and `auto_by_default`), `none` keeps the world axes, anything else is [`parse_up`].
+pub fn choose_up(up: Option<&str>, auto_by_default: bool, scan: &Scan, selection: &FrameSelection) -> anyhow::Result<UpChoice> {
+    match up {
+        Some("none") => Ok(UpChoice { alignment: UpAlignment::NONE, estimate: None }),
+        Some("auto") => estimated_up(scan, selection),
+        None if auto_by_default => estimated_up(scan, selection),
+        other => Ok(UpChoice { alignment: parse_up(other)?, estimate: None }),
+    }
+}
+
+fn estimated_up(scan: &Scan, selection: &FrameSelection) -> anyhow::Result<UpChoice> {
+    let e = estimate_scan_up(scan, selection)?
+        .ok_or_else(|| anyhow!("{}: no selected frame to estimate the up direction from", scan.root.display()))?;
+    let alignment = UpAlignment::from_up(e.up).context("estimated up vector")?;
+    Ok(UpChoice { alignment, estimate: Some(e) })
 }
 
 /// `--intrinsics`: `fx,fy,cx,cy`, `fr1|fr2|fr3`, or a matrix file.
@@ -91,7 +147,6 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
     check_output(&a.output, &["tsdf"])?;
     let params = fusion_params(&a.fusion)?;
     let selection: FrameSelection = a.frames.parse()?;
-    let alignment = parse_up(a.up.as_deref())?;
     let options = ScanOptions {
         layout: a.layout.map(layout),
         intrinsics: a.intrinsics.as_deref().map(parse_intrinsics).transpose()?,
@@ -102,6 +157,8 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
     for s in &scan.skipped {
         log::info!("{}: frame {} skipped: {}", scan.root.display(), s.name, s.reason);
     }
+    let up = choose_up(a.up.as_deref(), false, &scan, &selection)?;
+    let alignment = up.alignment;
     let bar = progress(quiet, "fusing");
     let (volume, report) = fuse_scan(&scan, &selection, params, alignment, &bar).context("fusion failed")?;
     bar.finish_and_clear();
@@ -133,10 +190,7 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
                 report.frames_used, report.frames_skipped, report.frames_unselected
             ),
         ),
-        (
-            "grid",
-            format!("{} m voxels, truncation {} voxels, {}", params.voxel_size, params.truncation_voxels, up_text(&alignment)),
-        ),
+        ("grid", format!("{} m voxels, truncation {} voxels, {}", params.voxel_size, params.truncation_voxels, up.text())),
     ];
     head.append(&mut rows);
     head.push((
@@ -160,6 +214,7 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
             "frames_unselected": report.frames_unselected,
             "voxel_size": params.voxel_size,
             "truncation_voxels": params.truncation_voxels,
+            "up": up.json(),
             "depth_min": params.depth_min,
             "depth_max": params.depth_max,
             "threads": rayon::current_num_threads(),

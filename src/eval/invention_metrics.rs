@@ -1,0 +1,340 @@
+//! Metrics that expose invented geometry: how much of a completed surface lies where no true
+//! surface is, and where it lies relative to what the scans observed.
+//!
+//! Everything here is **area-weighted**: a surface is sampled at its triangles' centroids, each
+//! weighted by the triangle's area (marching-cubes triangles are smaller than a voxel), and the
+//! distance of a sample to another surface is the exact point-to-triangle distance, not the
+//! distance to the nearest vertex. Distances are in voxel units of the evaluated grid.
+//!
+//! Where a sample lies is read from the scans' known states at the voxel nearest to it
+//! ([`KnownState`]: near-surface and known-empty voxels are observed; unseen voxels and those
+//! seen only behind a surface are not). A sample contradicts a scan only inside a cell whose
+//! eight corner voxels the scan all saw as empty: the nearest voxel alone would count surface
+//! lying between a voxel 0.9 and one 1.1 voxels in front of the scan's own surface.
+
+use rustc_hash::FxHashMap;
+use sgnn_runtime::fusion::{KnownState, TsdfVolume};
+use sgnn_runtime::mesh::TriMesh;
+
+/// Distances are searched out to this many voxels; farther counts as this far.
+const SEARCH_VOXELS: f64 = 3.0;
+
+/// Where a predicted surface sample lies, by the known states of the input and target scans.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Region {
+    /// The input scan observed the sample's voxel (near a surface or as free space).
+    InputObserved = 0,
+    /// Only the target scan (more frames) observed it.
+    TargetOnly = 1,
+    /// Neither scan observed it.
+    Neither = 2,
+}
+
+impl Region {
+    /// The region of the voxel nearest to `p` (metres, aligned frame of `input`'s grid).
+    pub fn of(p: [f32; 3], input: &TsdfVolume, target: &TsdfVolume) -> Region {
+        let vs = input.grid().voxel_size;
+        let v = p.map(|c| (c / vs).round() as i32);
+        if input.get(v).known_state() != KnownState::Unobserved {
+            Region::InputObserved
+        } else if target.get(v).known_state() != KnownState::Unobserved {
+            Region::TargetOnly
+        } else {
+            Region::Neither
+        }
+    }
+}
+
+/// Per region of the predicted surface: its share of the predicted area and how much of it is
+/// near the true surface.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RegionShare {
+    /// Share of the predicted surface area in this region.
+    pub area_share: f64,
+    /// Of the predicted surface in this region, the share within 1 voxel of the ground truth
+    /// (`None` if the region holds no predicted surface).
+    pub precision_1: Option<f64>,
+    /// The same within 2 voxels.
+    pub precision_2: Option<f64>,
+}
+
+/// Invention against a ground-truth surface (synthetic rooms; real scenes with a GT mesh).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct InventionMetrics {
+    /// Area of the evaluated surface, square metres.
+    pub area_m2: f64,
+    /// Share of the evaluated surface area farther than 1 voxel from the GT surface.
+    pub invented_1: f64,
+    /// Share of the evaluated surface area farther than 2 voxels from the GT surface.
+    pub invented_2: f64,
+    /// Share of the GT surface area within 1 voxel of the evaluated surface.
+    pub recall_1: f64,
+    /// Share of the GT surface area within 2 voxels of the evaluated surface.
+    pub recall_2: f64,
+    /// Area F-score at 1 voxel (`precision = 1 − invented_1`).
+    pub f_score_1: f64,
+    /// Area F-score at 2 voxels.
+    pub f_score_2: f64,
+    /// Share of the evaluated surface farther than 2 voxels from the input's surface (what the
+    /// method added).
+    pub completed_share: f64,
+    /// Of that added surface, the share within 2 voxels of the GT (`None` if nothing added).
+    pub completion_precision: Option<f64>,
+    /// Split by where the evaluated surface lies: input observed, target only, neither.
+    pub regions: [RegionShare; 3],
+}
+
+/// Agreement of a completed surface with the scans, without ground truth (real pairs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ScanAgreement {
+    /// Share of the input's surface area within 1 voxel of the output surface.
+    pub kept: f64,
+    /// Share of the output surface area in space the target saw as empty: inside a cell whose
+    /// eight corner voxels the target all saw as known-empty (more than 1 voxel in front of its
+    /// surface, or carved), so that no surface of the target can pass through it.
+    pub contradicted: f64,
+    /// Share of the output surface area where the target observed nothing.
+    pub unverifiable: f64,
+    /// Output surface area over the target's (`None` if the target has no surface).
+    pub area_ratio: Option<f64>,
+    /// Output surface area, square metres.
+    pub area_m2: f64,
+}
+
+/// Area-weighted samples of a surface: triangle centroids and areas (metres, m²).
+struct Samples {
+    points: Vec<[f32; 3]>,
+    areas: Vec<f64>,
+    total: f64,
+}
+
+impl Samples {
+    fn of(mesh: &TriMesh) -> Samples {
+        let mut points = Vec::with_capacity(mesh.triangles.len());
+        let mut areas = Vec::with_capacity(mesh.triangles.len());
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let [a, b, c] = tri.map(|i| mesh.positions[i as usize]);
+            points.push([0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0));
+            let n = mesh.face_normal(t);
+            areas.push(0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt());
+        }
+        let total = areas.iter().sum();
+        Samples { points, areas, total }
+    }
+
+    /// Area share of the samples for which `keep(i)` holds (0 for an empty surface).
+    fn share(&self, keep: impl Fn(usize) -> bool) -> f64 {
+        if self.total <= 0.0 {
+            return 0.0;
+        }
+        // `+ 0.0`: an empty float sum is −0.0.
+        (0..self.points.len()).filter(|&i| keep(i)).map(|i| self.areas[i]).sum::<f64>() / self.total + 0.0
+    }
+}
+
+/// Nearest distance from points to a mesh's triangles, through a hash grid of voxel cells.
+pub struct TriangleDistance<'a> {
+    mesh: &'a TriMesh,
+    cell: f64,
+    cells: FxHashMap<[i32; 3], Vec<u32>>,
+}
+
+impl<'a> TriangleDistance<'a> {
+    /// Indexes `mesh` with cells of `cell` metres.
+    pub fn new(mesh: &'a TriMesh, cell: f32) -> TriangleDistance<'a> {
+        let cell = f64::from(cell);
+        let mut cells: FxHashMap<[i32; 3], Vec<u32>> = FxHashMap::default();
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let ps = tri.map(|i| mesh.positions[i as usize]);
+            let lo = [0, 1, 2].map(|k| (f64::from(ps[0][k].min(ps[1][k]).min(ps[2][k])) / cell).floor() as i32);
+            let hi = [0, 1, 2].map(|k| (f64::from(ps[0][k].max(ps[1][k]).max(ps[2][k])) / cell).floor() as i32);
+            // Marching-cubes triangles span at most 2 cells per axis; a huge triangle (another
+            // mesher's) would take memory without bound, so it is indexed in its first cell
+            // only (distances to it may then be overestimated).
+            let span = (0..3).map(|k| i64::from(hi[k] - lo[k]) + 1).product::<i64>();
+            if span > 4096 {
+                cells.entry(lo).or_default().push(t as u32);
+                continue;
+            }
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        cells.entry([x, y, z]).or_default().push(t as u32);
+                    }
+                }
+            }
+        }
+        TriangleDistance { mesh, cell, cells }
+    }
+
+    /// Distance (metres) from `p` to the nearest triangle, at most `max` metres. Rings of cells
+    /// are searched outwards; a triangle's closest point lies in one of its cells, so once the
+    /// best distance is within the rings searched, no farther ring can hold a closer one.
+    pub fn nearest(&self, p: [f32; 3], max: f64) -> f64 {
+        let c = p.map(|v| (f64::from(v) / self.cell).floor() as i32);
+        let rings = (max / self.cell).ceil() as i32 + 1;
+        let mut best = max;
+        for r in 0..=rings {
+            if r > 0 && best <= f64::from(r - 1) * self.cell {
+                break;
+            }
+            for dx in -r..=r {
+                for dy in -r..=r {
+                    for dz in -r..=r {
+                        if dx.abs().max(dy.abs()).max(dz.abs()) != r {
+                            continue;
+                        }
+                        if let Some(ts) = self.cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
+                            for &t in ts {
+                                let tri = self.mesh.triangles[t as usize].map(|i| self.mesh.positions[i as usize]);
+                                best = best.min(point_triangle_distance(p, tri));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
+fn to64(p: [f32; 3]) -> [f64; 3] {
+    p.map(f64::from)
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Exact distance from `p` to the triangle `t` (metres), by the closest point on the triangle
+/// (Ericson, *Real-Time Collision Detection*, §5.1.5).
+pub fn point_triangle_distance(p: [f32; 3], t: [[f32; 3]; 3]) -> f64 {
+    let (p, a, b, c) = (to64(p), to64(t[0]), to64(t[1]), to64(t[2]));
+    let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
+    let at = |u: f64, v: f64| [0, 1, 2].map(|k| a[k] + u * ab[k] + v * ac[k]);
+    let (d1, d2) = (dot(ab, ap), dot(ac, ap));
+    let closest = if d1 <= 0.0 && d2 <= 0.0 {
+        a
+    } else {
+        let bp = sub(p, b);
+        let (d3, d4) = (dot(ab, bp), dot(ac, bp));
+        let cp = sub(p, c);
+        let (d5, d6) = (dot(ab, cp), dot(ac, cp));
+        let vc = d1 * d4 - d3 * d2;
+        let vb = d5 * d2 - d1 * d6;
+        let va = d3 * d6 - d5 * d4;
+        if d3 >= 0.0 && d4 <= d3 {
+            b
+        } else if d6 >= 0.0 && d5 <= d6 {
+            c
+        } else if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+            at(d1 / (d1 - d3), 0.0)
+        } else if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+            at(0.0, d2 / (d2 - d6))
+        } else if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+            let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+            [0, 1, 2].map(|k| b[k] + w * (c[k] - b[k]))
+        } else {
+            let denom = va + vb + vc;
+            if denom.abs() < f64::MIN_POSITIVE {
+                // Degenerate (zero-area) triangle: the nearest of its corners.
+                let d = |q: [f64; 3]| dot(sub(p, q), sub(p, q));
+                if d(a) <= d(b) && d(a) <= d(c) {
+                    a
+                } else if d(b) <= d(c) {
+                    b
+                } else {
+                    c
+                }
+            } else {
+                at(vb / denom, vc / denom)
+            }
+        }
+    };
+    let d = sub(p, closest);
+    dot(d, d).sqrt()
+}
+
+fn f_score(p: f64, r: f64) -> f64 {
+    if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 }
+}
+
+/// Invention of `mesh` against the ground-truth surface `gt`, with the input's surface
+/// `input_mesh` and the scans' known states for the regions. `None` if `mesh` or `gt` is empty.
+pub fn invention_metrics(
+    mesh: &TriMesh,
+    gt: &TriMesh,
+    input_mesh: &TriMesh,
+    input: &TsdfVolume,
+    target: &TsdfVolume,
+) -> Option<InventionMetrics> {
+    let vs = input.grid().voxel_size;
+    let (pred, truth) = (Samples::of(mesh), Samples::of(gt));
+    if pred.total <= 0.0 || truth.total <= 0.0 {
+        return None;
+    }
+    let max = SEARCH_VOXELS * f64::from(vs);
+    let to_voxels = |d: f64| d / f64::from(vs);
+    let (near_gt, near_pred, near_input) =
+        (TriangleDistance::new(gt, vs), TriangleDistance::new(mesh, vs), TriangleDistance::new(input_mesh, vs));
+    let to_gt: Vec<f64> = pred.points.iter().map(|&p| to_voxels(near_gt.nearest(p, max))).collect();
+    let gt_to_pred: Vec<f64> = truth.points.iter().map(|&p| to_voxels(near_pred.nearest(p, max))).collect();
+    let to_input: Vec<f64> = pred.points.iter().map(|&p| to_voxels(near_input.nearest(p, max))).collect();
+    let region: Vec<Region> = pred.points.iter().map(|&p| Region::of(p, input, target)).collect();
+    let invented_1 = pred.share(|i| to_gt[i] > 1.0);
+    let invented_2 = pred.share(|i| to_gt[i] > 2.0);
+    let recall_1 = truth.share(|i| gt_to_pred[i] <= 1.0);
+    let recall_2 = truth.share(|i| gt_to_pred[i] <= 2.0);
+    let completed_share = pred.share(|i| to_input[i] > 2.0);
+    let completion_precision =
+        (completed_share > 0.0).then(|| pred.share(|i| to_input[i] > 2.0 && to_gt[i] <= 2.0) / completed_share);
+    let regions = [Region::InputObserved, Region::TargetOnly, Region::Neither].map(|r| {
+        let area_share = pred.share(|i| region[i] == r);
+        let within = |t: f64| (area_share > 0.0).then(|| pred.share(|i| region[i] == r && to_gt[i] <= t) / area_share);
+        RegionShare { area_share, precision_1: within(1.0), precision_2: within(2.0) }
+    });
+    Some(InventionMetrics {
+        area_m2: pred.total,
+        invented_1,
+        invented_2,
+        recall_1,
+        recall_2,
+        f_score_1: f_score(1.0 - invented_1, recall_1),
+        f_score_2: f_score(1.0 - invented_2, recall_2),
+        completed_share,
+        completion_precision,
+        regions,
+    })
+}
+
+/// Agreement of `mesh` with the scans (no ground truth): what it keeps of `input_mesh`, and how
+/// much of it the target contradicts or cannot verify. `None` if `mesh` or `input_mesh` is empty.
+pub fn scan_agreement(mesh: &TriMesh, input_mesh: &TriMesh, target_mesh: &TriMesh, target: &TsdfVolume) -> Option<ScanAgreement> {
+    let vs = target.grid().voxel_size;
+    let (out, input) = (Samples::of(mesh), Samples::of(input_mesh));
+    if out.total <= 0.0 || input.total <= 0.0 {
+        return None;
+    }
+    let near_out = TriangleDistance::new(mesh, vs);
+    let max = SEARCH_VOXELS * f64::from(vs);
+    let kept = input.share(|i| near_out.nearest(input.points[i], max) <= f64::from(vs));
+    let state: Vec<KnownState> =
+        out.points.iter().map(|p| target.get(p.map(|c| (c / vs).round() as i32)).known_state()).collect();
+    let in_empty_cell = |p: [f32; 3]| {
+        let f = p.map(|c| (c / vs).floor() as i32);
+        (0..8)
+            .all(|o| target.get([f[0] + (o & 1), f[1] + ((o >> 1) & 1), f[2] + (o >> 2)]).known_state() == KnownState::KnownEmpty)
+    };
+    let target_area = Samples::of(target_mesh).total;
+    Some(ScanAgreement {
+        kept,
+        contradicted: out.share(|i| in_empty_cell(out.points[i])),
+        unverifiable: out.share(|i| state[i] == KnownState::Unobserved),
+        area_ratio: (target_area > 0.0).then(|| out.total / target_area),
+        area_m2: out.total,
+    })
+}
