@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # End-to-end completion with the release `sgnn-infer` (what users run): scan folder → fusion at
-# the model's voxel size → network → marching cubes → GLB, whole scene and chunked, one process
-# per run (so peak RSS is per run). Prints a Markdown table (scripts/bench_completion_table.py)
+# the model's voxel size (and at the output voxel size) → network → blend → marching cubes → GLB,
+# whole scene and chunked, one process per run (so peak RSS is per run). Prints a Markdown table (scripts/bench_completion_table.py)
 # of seconds per stage and peak memory, also written to scripts/bench_completion.last.md.
 #
 #   scripts/bench_completion.sh BUNDLE NAME=SCAN_DIR [NAME=SCAN_DIR ...]
 # e.g. scripts/bench_completion.sh models/default kitchen=../shared/data/7scenes-redkitchen \
 #        room=DATA/test/scene_0010/scan
 # A scan folder with a gravity-direction.txt (7-Scenes) is fused with --up from it.
-# Env: CHUNK="128" chunk sizes to run besides the whole scene; THREADS (default: all cores);
+# Env: VOXELS="0.04 0.02" output voxel sizes (the model's own = the raw network output, a finer
+#      one = the blended output; chunked runs use the first); CHUNK="128" chunk sizes to run
+#      besides the whole scene; THREADS (default: all cores);
 #      CARGO_TARGET_DIR; TABLE_OUT=FILE.
 set -euo pipefail
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -20,6 +22,7 @@ TARGET=${CARGO_TARGET_DIR:-$ROOT/target}
 OUT=$TARGET/bench_completion
 TABLE_OUT=${TABLE_OUT:-$HERE/bench_completion.last.md}
 CHUNK=${CHUNK:-128}
+VOXELS=${VOXELS:-0.04 0.02}
 mkdir -p "$OUT"
 cd "$ROOT"
 cargo build -q --release -p sgnn-runtime --bin sgnn-infer
@@ -30,14 +33,21 @@ summaries=()
 for spec in "$@"; do
   name=${spec%%=*}
   scan=${spec#*=}
-  for mode in whole $CHUNK; do
+  first_voxel=${VOXELS%% *}
+  runs=()
+  for v in $VOXELS; do runs+=("$v:whole"); done
+  for c in $CHUNK; do runs+=("$first_voxel:$c"); done
+  for run in "${runs[@]}"; do
+    voxel=${run%%:*}
+    mode=${run#*:}
     chunk=()
     [ "$mode" != whole ] && chunk=(--chunk "$mode")
-    json=$OUT/$name-$mode.json
-    echo "== $name ($mode)" >&2
+    json=$OUT/$name-$voxel-$mode.json
+    echo "== $name ($voxel m, $mode)" >&2
     up=()
     [ -f "$scan/gravity-direction.txt" ] && up=(--up "$scan/gravity-direction.txt")
-    "$bin" -q "${threads[@]}" complete "$scan" -m "$bundle" -o "$OUT/$name-$mode.glb" "${chunk[@]}" "${up[@]}" --summary-json "$json"
+    "$bin" -q "${threads[@]}" complete "$scan" -m "$bundle" -o "$OUT/$name-$voxel-$mode.glb" --voxel-size "$voxel" \
+      "${chunk[@]}" "${up[@]}" --summary-json "$json"
     summaries+=("$name=$mode=$json")
   done
 done

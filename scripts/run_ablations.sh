@@ -24,8 +24,8 @@ else
   sgnn="$CARGO_TARGET_DIR/debug/sgnn"
 fi
 mkdir -p "$runs"
-# The paper's ablations, then our soft-mask variant (configs/README.md).
-all="default ablation-no-masking ablation-crop-holes ablation-levels3 ablation-ground-truth ablation-original-weight soft-mask"
+# The paper's ablations, then our soft-mask variants (configs/README.md).
+all="default ablation-no-masking ablation-crop-holes ablation-levels3 ablation-ground-truth ablation-original-weight soft-mask soft-mask-weak"
 names=${NAMES:-$all}
 for name in $names; do
   case " $all " in *" $name "*) ;; *) echo "run_ablations.sh: unknown run $name (one of: $all)" >&2; exit 2 ;; esac
