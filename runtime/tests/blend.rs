@@ -214,4 +214,9 @@ fn complete_meshes_the_scan_at_its_own_voxel_size_where_it_observed() {
     ]);
     assert!(!o.status.success() && stderr(&o).contains("--voxel-size") && stderr(&o).contains("multiple"), "{}", stderr(&o));
     assert!(!bad.exists());
+    // A .tsdf keeps its own voxel size, which must be the model's: the 5 cm fusion is refused
+    // with the way to a fine output.
+    let o = run_infer(&["complete", fused.to_str().unwrap(), "-m", bundle.to_str().unwrap(), "-o", bad.to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("scan folder") && stderr(&o).contains("0.05 m voxels"), "{}", stderr(&o));
+    assert!(!bad.exists());
 }

@@ -56,9 +56,10 @@ pub struct CompleteArgs {
     /// Output voxel size for scan folders, metres: the scan is fused at this size and meshed
     /// as measured wherever it observed, with the network's completion (run at the model's own
     /// voxel size, an integer multiple of this one) only where it did not. The model's voxel
-    /// size gives the network's raw output everywhere.
-    #[arg(long, default_value_t = 0.02)]
-    pub voxel_size: f32,
+    /// size gives the network's raw output everywhere. Default 0.02. A .tsdf input keeps its own
+    /// voxel size, which must be the model's.
+    #[arg(long)]
+    pub voxel_size: Option<f32>,
     /// The model bundle folder (manifest.json, dense.onnx, sparse.safetensors).
     #[arg(short, long)]
     pub model: PathBuf,

@@ -17,6 +17,9 @@ use crate::fuse::{UpChoice, choose_up, layout, parse_intrinsics};
 use crate::mesh::{extract, mesh_rows, write_mesh};
 use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress, spinner, write_summary};
 
+/// Output voxel size for scan folders when `--voxel-size` is not given, metres.
+const DEFAULT_OUTPUT_VOXEL_SIZE: f32 = 0.02;
+
 pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let started = Instant::now();
     let ext = check_output(&a.output, &["glb", "ply"])?;
@@ -33,10 +36,11 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let t = Instant::now();
     let mut up_choice: Option<UpChoice> = None;
     let (input, mut fine, source) = if a.input.is_dir() {
-        let k = voxel_ratio(m.voxel_size_m, a.voxel_size).ok_or_else(|| {
+        let voxel_size = a.voxel_size.unwrap_or(DEFAULT_OUTPUT_VOXEL_SIZE);
+        let k = voxel_ratio(m.voxel_size_m, voxel_size).ok_or_else(|| {
             anyhow::anyhow!(
                 "--voxel-size {} m: the model runs at {} m, which must be a whole multiple of the output voxel size (e.g. {} or {})",
-                a.voxel_size,
+                voxel_size,
                 m.voxel_size_m,
                 m.voxel_size_m,
                 m.voxel_size_m / 2.0
@@ -57,20 +61,30 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         up_choice = Some(choice);
         let mut all = vec![params];
         if k > 1 {
-            all.push(FusionParams { voxel_size: a.voxel_size, ..params });
+            all.push(FusionParams { voxel_size, ..params });
         }
         let bar = progress(quiet, "fusing");
         let mut fused = fuse_scan_multi(&scan, &selection, &all, up, &bar).context("fusion failed")?;
         bar.finish_and_clear();
         let fine = if k > 1 { fused.pop().map(|(f, _)| f) } else { None };
         let (v, report) = fused.pop().context("fusion returned no volume")?;
-        let sizes = if k > 1 { format!("{} m and {} m", a.voxel_size, m.voxel_size_m) } else { format!("{} m", m.voxel_size_m) };
+        let sizes = if k > 1 { format!("{voxel_size} m and {} m", m.voxel_size_m) } else { format!("{} m", m.voxel_size_m) };
         (v, fine, format!("{} ({} frames fused at {sizes})", a.input.display(), report.frames_used))
     } else {
         if a.up.is_some() {
             anyhow::bail!("--up applies to scan folders; {} was fused with its own up direction", a.input.display());
         }
-        (read_tsdf(&a.input)?.volume, None, a.input.display().to_string())
+        let volume = read_tsdf(&a.input)?.volume;
+        let vs = volume.grid().voxel_size;
+        if a.voxel_size.is_some_and(|v| (v - vs).abs() > 1e-6 * vs) || (vs - m.voxel_size_m).abs() > 1e-6 * vs {
+            anyhow::bail!(
+                "{} has {vs} m voxels; a .tsdf input is completed at its own voxel size, which must be the model's {} m \
+                 (for a finer output, give the scan folder: it is fused at both sizes)",
+                a.input.display(),
+                m.voxel_size_m
+            );
+        }
+        (volume, None, a.input.display().to_string())
     };
     let seconds_input = t.elapsed().as_secs_f64();
     let spin = spinner(quiet, "completing");
