@@ -171,30 +171,13 @@ impl<'a> TriangleDistance<'a> {
     /// are searched outwards; a triangle's closest point lies in one of its cells, so once the
     /// best distance is within the rings searched, no farther ring can hold a closer one.
     pub fn nearest(&self, p: [f32; 3], max: f64) -> f64 {
-        let c = p.map(|v| (f64::from(v) / self.cell).floor() as i32);
-        let rings = (max / self.cell).ceil() as i32 + 1;
-        let mut best = max;
-        for r in 0..=rings {
-            if r > 0 && best <= f64::from(r - 1) * self.cell {
-                break;
+        let d = super::surface_metrics::nearest_in_rings(p, self.cell, max, |cell, best| {
+            for &t in self.cells.get(&cell).map(Vec::as_slice).unwrap_or(&[]) {
+                let tri = self.mesh.triangles[t as usize].map(|i| self.mesh.positions[i as usize]);
+                *best = best.min(point_triangle_distance(p, tri));
             }
-            for dx in -r..=r {
-                for dy in -r..=r {
-                    for dz in -r..=r {
-                        if dx.abs().max(dy.abs()).max(dz.abs()) != r {
-                            continue;
-                        }
-                        if let Some(ts) = self.cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
-                            for &t in ts {
-                                let tri = self.mesh.triangles[t as usize].map(|i| self.mesh.positions[i as usize]);
-                                best = best.min(point_triangle_distance(p, tri));
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        best
+        });
+        d.min(max)
     }
 }
 

@@ -47,34 +47,40 @@ impl Grid {
 
     /// Distance to the nearest point, searching rings of cells out to `max`.
     fn nearest(&self, p: [f32; 3], max: f64) -> f64 {
-        let c = p.map(|v| (v as f64 / self.cell).floor() as i32);
-        let mut best = f64::INFINITY;
-        let rings = (max / self.cell).ceil() as i32 + 1;
-        for r in 0..=rings {
-            // Once a point is found, one more ring can still hold a closer one.
-            if best <= (r - 1).max(0) as f64 * self.cell {
-                break;
+        let d = nearest_in_rings(p, self.cell, max, |cell, best| {
+            for q in self.cells.get(&cell).map(Vec::as_slice).unwrap_or(&[]) {
+                let d = ((p[0] - q[0]) as f64).powi(2) + ((p[1] - q[1]) as f64).powi(2) + ((p[2] - q[2]) as f64).powi(2);
+                *best = best.min(d.sqrt());
             }
-            for dx in -r..=r {
-                for dy in -r..=r {
-                    for dz in -r..=r {
-                        if dx.abs().max(dy.abs()).max(dz.abs()) != r {
-                            continue;
-                        }
-                        if let Some(pts) = self.cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
-                            for q in pts {
-                                let d = ((p[0] - q[0]) as f64).powi(2)
-                                    + ((p[1] - q[1]) as f64).powi(2)
-                                    + ((p[2] - q[2]) as f64).powi(2);
-                                best = best.min(d.sqrt());
-                            }
-                        }
+        });
+        d.min(max)
+    }
+}
+
+/// Nearest-neighbour search over a hash grid of `cell`-sized cells around `p`: visits the cells
+/// ring by ring (Chebyshev distance 0, 1, …, out to `max`), calling `visit(cell, &mut best)` for
+/// each, and stops once `best` is within the rings already searched (anything stored in a cell of
+/// a farther ring is farther away). Returns `best`, starting from infinity.
+pub(super) fn nearest_in_rings(p: [f32; 3], cell: f64, max: f64, mut visit: impl FnMut([i32; 3], &mut f64)) -> f64 {
+    let c = p.map(|v| (f64::from(v) / cell).floor() as i32);
+    let mut best = f64::INFINITY;
+    let rings = (max / cell).ceil() as i32 + 1;
+    for r in 0..=rings {
+        // Once a point is found, one more ring can still hold a closer one.
+        if best <= f64::from((r - 1).max(0)) * cell {
+            break;
+        }
+        for dx in -r..=r {
+            for dy in -r..=r {
+                for dz in -r..=r {
+                    if dx.abs().max(dy.abs()).max(dz.abs()) == r {
+                        visit([c[0] + dx, c[1] + dy, c[2] + dz], &mut best);
                     }
                 }
             }
         }
-        best.min(max)
     }
+    best
 }
 
 /// Metrics of `mesh` against `gt` (both in metres; `voxel` = voxel edge, metres). `None` if

@@ -174,13 +174,7 @@ fn edge_voxels(p: [f32; 3], voxel_size: f32) -> [[i32; 3]; 2] {
 /// (the vertex comes from the scan), `CONFIDENCE` is 1 there and elsewhere the network's
 /// occupancy probability at the nearest voxel of its finest level.
 pub fn annotate_blended(mesh: &mut crate::mesh::TriMesh, done: &super::Completion, blended: &TsdfVolume, stats: &BlendStats) {
-    let lo = done.origin;
-    let mut prob: rustc_hash::FxHashMap<[i32; 3], f32> = rustc_hash::FxHashMap::default();
-    if let Some(level) = done.result.levels.last() {
-        for (c, &l) in level.set.coords().iter().zip(&level.occ) {
-            prob.insert([c.x + lo[0], c.y + lo[1], c.z + lo[2]], 1.0 / (1.0 + (-l).exp()));
-        }
-    }
+    let prob = super::completion::occupancy_probabilities(done);
     let (vf, vc) = (blended.grid().voxel_size, done.volume.grid().voxel_size);
     let mut confidence = Vec::with_capacity(mesh.positions.len());
     let mut observed = Vec::with_capacity(mesh.positions.len());

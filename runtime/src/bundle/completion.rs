@@ -129,17 +129,24 @@ pub fn predicted_volume(
     Ok(volume)
 }
 
-/// Adds per-vertex `CONFIDENCE` (the occupancy probability, sigmoid of the finest level's logit,
-/// at the vertex's nearest predicted voxel) and `OBSERVED` (1 where the input observed the
-/// vertex's voxel, 0 where the geometry was completed) to a mesh of `done.volume`.
-pub fn annotate_mesh(mesh: &mut crate::mesh::TriMesh, done: &Completion, input: &TsdfVolume) {
+/// The occupancy probability (sigmoid of the logit) at every candidate voxel of the finest level
+/// that ran, by voxel index on the input's grid.
+pub(super) fn occupancy_probabilities(done: &Completion) -> rustc_hash::FxHashMap<[i32; 3], f32> {
     let lo = done.origin;
-    let mut prob: rustc_hash::FxHashMap<[i32; 3], f32> = rustc_hash::FxHashMap::default();
+    let mut prob = rustc_hash::FxHashMap::default();
     if let Some(level) = done.result.levels.last() {
         for (c, &l) in level.set.coords().iter().zip(&level.occ) {
             prob.insert([c.x + lo[0], c.y + lo[1], c.z + lo[2]], 1.0 / (1.0 + (-l).exp()));
         }
     }
+    prob
+}
+
+/// Adds per-vertex `CONFIDENCE` (the occupancy probability, sigmoid of the finest level's logit,
+/// at the vertex's nearest predicted voxel) and `OBSERVED` (1 where the input observed the
+/// vertex's voxel, 0 where the geometry was completed) to a mesh of `done.volume`.
+pub fn annotate_mesh(mesh: &mut crate::mesh::TriMesh, done: &Completion, input: &TsdfVolume) {
+    let prob = occupancy_probabilities(done);
     let vs = input.grid().voxel_size;
     let mut confidence = Vec::with_capacity(mesh.positions.len());
     let mut observed = Vec::with_capacity(mesh.positions.len());
