@@ -343,8 +343,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Predict { checkpoint, input, output, golden } => {
             let (model, config, state, _) = sgnn::export::load_trained(&checkpoint)?;
             let volume = sgnn::runtime::tsdf::read_tsdf(&input)?.volume;
-            let multiple = 4usize << (config.model.levels - 1);
-            let scene = sgnn::runtime::bundle::scene_input(&volume, config.voxel_size, 3.0, multiple)
+            let stride = 1usize << (config.model.levels - 1);
+            let scene = sgnn::runtime::bundle::scene_input(&volume, config.voxel_size, 3.0, 4 * stride, stride)
                 .with_context(|| input.display().to_string())?;
             let t = std::time::Instant::now();
             let result = model.predict_scene(&scene)?;

@@ -9,7 +9,7 @@ use sgnn::data::CropSampler;
 use sgnn::export::{export_bundle, load_trained};
 use sgnn::model::Sgnn;
 use sgnn::runtime::SplitMix64;
-use sgnn::runtime::bundle::Bundle;
+use sgnn::runtime::bundle::{Bundle, SceneInput};
 use sgnn::runtime::sparse::KernelMapCache;
 use sgnn::train::{TrainOptions, TrainingData, train};
 
@@ -34,8 +34,18 @@ fn max_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn runtime_matches_burn_on_every_level() {
-    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-conformance", std::process::id())));
-    let config = tiny();
+    runtime_matches_burn(tiny(), "conformance");
+}
+
+#[test]
+fn runtime_matches_burn_with_free_space_input() {
+    let mut config = tiny();
+    config.model.free_space_input = true;
+    runtime_matches_burn(config, "conformance-free");
+}
+
+fn runtime_matches_burn(config: sgnn::train::TrainConfig, tag: &str) {
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-{tag}", std::process::id())));
     let scene = scene(&dir.0);
     let data = TrainingData { train: vec![scene.clone()], val: vec![], sources: vec![] };
     let run = dir.0.join("run");
@@ -52,11 +62,26 @@ fn runtime_matches_burn_on_every_level() {
     for _ in 0..3 {
         let batch = sampler.sample(1, &mut rng);
         let dev = Device::flex();
-        let input = Sgnn::input_tensor(batch.input_coords.clone(), batch.input_sdf.clone(), &dev).expect("input");
+        let input = Sgnn::input(batch.input_coords.clone(), batch.input_sdf.clone(), &batch.free_space, &dev).expect("input");
         let maps = KernelMapCache::new();
         let run_all = vec![true; config.model.levels + 1];
         let ours = model.forward(&input, 1, batch.dims, &run_all, &maps).expect("burn forward");
-        let rt = bundle.execute(batch.input_coords.clone(), batch.input_sdf.clone(), batch.dims).expect("runtime");
+        let scene = SceneInput {
+            origin: [0; 3],
+            dims: batch.dims,
+            sites: batch.input_coords.clone(),
+            tsdf: batch.input_sdf.clone(),
+            free_space: batch.free_space[0].clone(),
+        };
+        if bundle.uses_free_space() {
+            // The channels reach the dense stage: without them its prediction changes.
+            let mut blind = scene.clone();
+            blind.free_space.data.iter_mut().for_each(|v| *v = 0.0);
+            let b = bundle.execute(blind).expect("runtime");
+            let rt = bundle.execute(scene.clone()).expect("runtime");
+            assert!(max_diff(&b.dense_occ, &rt.dense_occ) > 1e-3, "the free-space channels change nothing");
+        }
+        let rt = bundle.execute(scene).expect("runtime");
         let d_occ = max_diff(&values(&ours.dense.occ), &rt.dense_occ);
         let d_sdf = max_diff(&values(&ours.dense.sdf), &rt.dense_sdf);
         assert!(d_occ <= 1e-4 && d_sdf <= 1e-4, "dense stage: occupancy |Δ| {d_occ}, distance |Δ| {d_sdf}");

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use burn::tensor::{Device, Tensor, TensorData};
 use sgnn::data::{CropConfig, CropSampler, PairOptions, SceneGrid, make_scan_pair};
-use sgnn::model::{DenseUnetConfig, Sgnn, SgnnConfig};
+use sgnn::model::{DenseUnetConfig, Sgnn, SgnnConfig, SgnnInput};
 use sgnn::runtime::SplitMix64;
 use sgnn::runtime::fusion::FusionParams;
 use sgnn::runtime::scan::{FrameSelection, ScanLayout, ScanWriter};
@@ -86,7 +86,8 @@ fn loss_at(
         }
         kept[h].clone()
     };
-    let out = model.forward_with_pruning(input, batch.size, batch.dims, &run, &maps, &mut prune).expect("forward");
+    let input = SgnnInput::new(input.clone(), &batch.free_space, &input.features.device());
+    let out = model.forward_with_pruning(&input, batch.size, batch.dims, &run, &maps, &mut prune).expect("forward");
     assert!(!out.levels.is_empty() && out.surface.is_some(), "every level should run");
     let l = sgnn_losses(&out, batch, &run.iter().map(|_| 1.0).collect::<Vec<_>>(), true);
     let v = l.total.clone().into_data().convert::<f32>().as_slice::<f32>().expect("f32")[0];
@@ -146,7 +147,7 @@ fn losses_when_nothing_is_known_masked_and_soft() {
     // The soft mask trains the same cells towards empty, each counting as its weight: the dense
     // level's BCE is then the mean of softplus(logit) over its cells, at any weight.
     let maps = KernelMapCache::new();
-    let out = model.forward(&input, 1, batch.dims, &[true; 4], &maps).expect("forward");
+    let out = model.forward(&SgnnInput::new(input, &batch.free_space, &dev), 1, batch.dims, &[true; 4], &maps).expect("forward");
     let soft_losses = |b: &sgnn::data::Batch, w: f32| {
         sgnn_losses(&out, &sgnn::data::Batch { unobserved_weight: w, ..b.clone() }, &[1.0; 4], true)
     };
@@ -164,7 +165,7 @@ fn losses_when_nothing_is_known_masked_and_soft() {
     // An empty input: the dense stage still predicts, no NaN.
     let empty = Sgnn::input_tensor(vec![], vec![], &dev).expect("empty input");
     let maps = KernelMapCache::new();
-    let out = model.forward(&empty, 1, batch.dims, &[true; 4], &maps).expect("forward");
+    let out = model.forward(&SgnnInput::new(empty, &batch.free_space, &dev), 1, batch.dims, &[true; 4], &maps).expect("forward");
     let l = sgnn_losses(&out, &batch, &[1.0; 4], true);
     assert!(l.total.into_data().convert::<f32>().as_slice::<f32>().expect("f32")[0].is_finite());
     let _ = Tensor::<2>::from_data(TensorData::new(vec![0.0f32; 0], [0, 1]), &dev);
@@ -291,6 +292,27 @@ fn crops_have_pooled_level_targets_and_are_seeded() {
         }
     }
     assert!(a.input_sdf.iter().all(|s| s.abs() < tau));
+    // The free-space channels: shares of the crop's own input states per dense cell (a naive
+    // count over each cell's voxels).
+    let stride = 1usize << (config.model.levels - 1);
+    for (g, (_, origin)) in a.free_space.iter().zip(&a.origins) {
+        assert_eq!(g.dims, d.map(|n| n / stride));
+        for (x, y, z) in (0..g.dims[0]).flat_map(|x| (0..g.dims[1]).flat_map(move |y| (0..g.dims[2]).map(move |z| (x, y, z)))) {
+            let (mut empty, mut unseen) = (0, 0);
+            for o in 0..stride * stride * stride {
+                let l = [x * stride + o % stride, y * stride + (o / stride) % stride, z * stride + o / (stride * stride)];
+                match scene.input([0, 1, 2].map(|k| origin[k] + l[k] as i32)) {
+                    Some(s) if s > 1.0 => empty += 1,
+                    Some(s) if s >= -1.0 => {}
+                    _ => unseen += 1,
+                }
+            }
+            let cell = (x * g.dims[1] + y) * g.dims[2] + z;
+            let n = (stride * stride * stride) as f32;
+            assert_eq!((g.empty(cell), g.unobserved(cell)), (empty as f32 / n, unseen as f32 / n), "cell {x} {y} {z}");
+        }
+    }
+    assert!(a.free_space.iter().any(|g| (0..g.data.len() / 2).any(|c| g.empty(c) > 0.0 && g.unobserved(c) > 0.0)));
     // Naive pooling reference for every coarser level.
     for r in 1..a.levels.len() {
         let (f, c) = (&a.levels[r - 1], &a.levels[r]);

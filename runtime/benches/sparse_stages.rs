@@ -14,7 +14,7 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use sgnn_runtime::bundle::{Bundle, scene_input};
+use sgnn_runtime::bundle::Bundle;
 use sgnn_runtime::sparse::Coord;
 use sgnn_runtime::tsdf::read_tsdf;
 
@@ -36,8 +36,7 @@ fn run() -> Result<(), String> {
     let volume = read_tsdf(Path::new(scene)).map_err(|e| format!("{scene}: {e}"))?.volume;
     let out = Path::new(out);
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let m = &bundle.manifest;
-    let input = scene_input(&volume, m.voxel_size_m, m.truncation_voxels, bundle.size_multiple()).map_err(|e| e.to_string())?;
+    let input = bundle.scene_input(&volume).map_err(|e| e.to_string())?;
     let i32le = |v: i32| v.to_le_bytes();
     let f32le = |v: f32| v.to_le_bytes();
     write(&out.join("input_sites.i32"), &coords(&input.sites), i32le)?;
@@ -49,7 +48,7 @@ fn run() -> Result<(), String> {
     let mut total = Vec::new();
     for i in 0..=reps {
         let t = Instant::now();
-        let r = bundle.execute(input.sites.clone(), input.tsdf.clone(), input.dims).map_err(|e| e.to_string())?;
+        let r = bundle.execute(input.clone()).map_err(|e| e.to_string())?;
         if i > 0 {
             total.push(t.elapsed().as_secs_f64());
         }

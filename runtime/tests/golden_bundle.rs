@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use sgnn_runtime::bundle::{Bundle, Golden, scene_input};
+use sgnn_runtime::bundle::{Bundle, Golden};
 use sgnn_runtime::tsdf::read_tsdf;
 
 use crate::support::{Scratch, assert_valid_gltf, run_infer, stderr, stdout};
@@ -19,10 +19,10 @@ fn runtime_reproduces_the_golden_outputs() {
     let expected: Golden =
         serde_json::from_str(&std::fs::read_to_string(dir.join("expected.json")).expect("expected.json")).expect("golden json");
     let volume = read_tsdf(&dir.join("input.tsdf")).expect("input").volume;
-    let m = &bundle.manifest;
-    let scene = scene_input(&volume, m.voxel_size_m, m.truncation_voxels, bundle.size_multiple()).expect("scene");
-    let result = bundle.execute(scene.sites, scene.tsdf, scene.dims).expect("execute");
-    let ours = Golden::of(&result, scene.dims, scene.origin);
+    let scene = bundle.scene_input(&volume).expect("scene");
+    let (dims, origin) = (scene.dims, scene.origin);
+    let result = bundle.execute(scene).expect("execute");
+    let ours = Golden::of(&result, dims, origin);
     let worst = expected.compare(&ours, 1e-5).expect("the runtime must reproduce burn's golden outputs");
     assert!(!expected.levels.is_empty() && expected.surface.is_some(), "the golden run covers every level");
     assert!(worst <= 1e-5, "{worst}");

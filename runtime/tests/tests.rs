@@ -8,6 +8,7 @@ mod support;
 
 mod blend;
 mod cli;
+mod free_space;
 mod fusion_analytic;
 mod gltf_output;
 mod golden_bundle;

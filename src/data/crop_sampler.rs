@@ -21,6 +21,8 @@
 use std::sync::Arc;
 
 use sgnn_runtime::SplitMix64;
+use sgnn_runtime::bundle::FreeSpaceGrid;
+use sgnn_runtime::fusion::KnownState;
 use sgnn_runtime::sparse::Coord;
 
 use super::SceneGrid;
@@ -189,6 +191,9 @@ pub struct Batch {
     pub origins: Vec<(String, [i32; 3])>,
     /// The soft mask's weight for unobserved cells ([`CropConfig::unobserved_weight`]; 0 = masked).
     pub unobserved_weight: f32,
+    /// Per crop, what its input saw as empty or never observed on the dense grid
+    /// (`2^(levels−1)` voxels per cell; holes cut by crop-holes supervision count as unobserved).
+    pub free_space: Vec<FreeSpaceGrid>,
 }
 
 /// Cuts crops from scenes.
@@ -331,6 +336,9 @@ impl CropSampler {
             LevelTargets { dims: d, occ: vec![0; b * cells], sdf: vec![0.0; b * cells], weight: vec![1.0; b * cells] };
         let (mut input_coords, mut input_sdf) = (Vec::new(), Vec::new());
         let cfg = &self.config;
+        let stride = 1usize << (cfg.levels - 1);
+        let mut free_space = Vec::with_capacity(b);
+        let mut states = vec![KnownState::Unobserved; cells];
         for (bi, &(s, origin)) in crops.iter().enumerate() {
             let scene = &self.scenes[s];
             let tau = scene.truncation;
@@ -350,6 +358,7 @@ impl CropSampler {
                             _ => scene.input(v),
                         };
                         let in_input = input.is_some_and(|s| s.abs() < tau);
+                        states[cell - bi * cells] = input.map_or(KnownState::Unobserved, KnownState::from_sdf);
                         if let Some(s) = input.filter(|_| in_input) {
                             input_coords.push(Coord::new(bi as u32, x, y, z));
                             input_sdf.push(s);
@@ -381,6 +390,9 @@ impl CropSampler {
                     }
                 }
             }
+            free_space.push(FreeSpaceGrid::from_states(d, stride, |v| {
+                states[(v[0] as usize * d[1] + v[1] as usize) * d[2] + v[2] as usize]
+            }));
         }
         let mut levels = vec![level0];
         for _ in 1..cfg.levels {
@@ -388,7 +400,7 @@ impl CropSampler {
             levels.push(next);
         }
         let origins = crops.iter().map(|&(s, o)| (self.scenes[s].name.clone(), o)).collect();
-        Batch { size: b, dims: d, input_coords, input_sdf, levels, origins, unobserved_weight: cfg.unobserved_weight }
+        Batch { size: b, dims: d, input_coords, input_sdf, levels, origins, unobserved_weight: cfg.unobserved_weight, free_space }
     }
 }
 

@@ -87,7 +87,8 @@ pub fn export_bundle(
     model.export(&mut b);
     let widths = config.model.encoder_widths();
     let c_coarse = *widths.last().unwrap_or(&config.model.encoder_dim);
-    let onnx = dense_onnx(model.dense_unet(), c_coarse, config.model.dense.c_out);
+    let free_space = if model.uses_free_space() { sgnn_runtime::bundle::FREE_SPACE_CHANNELS } else { 0 };
+    let onnx = dense_onnx(model.dense_unet(), c_coarse + free_space, config.model.dense.c_out);
     let invalid = |what: String| ExportError::Invalid { path: out.into(), what };
     let sparse = b.weights.to_safetensors().map_err(invalid)?;
     let entry =
@@ -103,10 +104,16 @@ pub fn export_bundle(
         refine_dim: config.model.refine_dim,
         occupancy_logit_threshold: 0.0,
         max_sites: 0,
-        input_feature: "one channel: the fused TSDF in voxel units at voxels with |tsdf| < truncation".into(),
+        input_feature: if free_space > 0 {
+            "one channel: the fused TSDF in voxel units at voxels with |tsdf| < truncation; the dense stage also takes the \
+             known-empty and unobserved shares of each coarse cell"
+                .into()
+        } else {
+            "one channel: the fused TSDF in voxel units at voxels with |tsdf| < truncation".into()
+        },
         dense: DenseInterface {
             input: DENSE_INPUT.into(),
-            input_channels: c_coarse,
+            input_channels: c_coarse + free_space,
             outputs: DENSE_OUTPUTS.map(String::from),
             feature_channels: config.model.dense.c_out,
             size_multiple: 4,

@@ -16,7 +16,7 @@ impl Sgnn {
     /// The model should be in inference mode (on a plain device, or after `valid()`).
     pub fn predict_scene(&self, scene: &SceneInput) -> Result<PlanResult, CoordError> {
         let device = Device::flex();
-        let input = Sgnn::input_tensor(scene.sites.clone(), scene.tsdf.clone(), &device)?;
+        let input = Sgnn::input(scene.sites.clone(), scene.tsdf.clone(), std::slice::from_ref(&scene.free_space), &device)?;
         let maps = KernelMapCache::new();
         let run = vec![true; self.levels() + 1];
         let t = std::time::Instant::now();

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
 use sgnn_runtime::SplitMix64;
-use sgnn_runtime::bundle::{PlanOp, keep_rows};
+use sgnn_runtime::bundle::{FREE_SPACE_CHANNELS, FreeSpaceGrid, PlanOp, keep_rows};
 use sgnn_runtime::sparse::{Coord, CoordError, CoordSet, KernelMapCache};
 
 use super::{DenseOutput, DenseUnet, DenseUnetConfig, Refinement, SparseEncoder, SurfacePrediction};
@@ -34,6 +34,11 @@ pub struct SgnnConfig {
     /// At most this many sites survive pruning per level and batch (the highest logits win);
     /// a guard against an untrained level that predicts everything occupied. Default 400 000.
     pub max_sites: usize,
+    /// Feed the dense stage the input's free-space evidence: per coarse cell the share of its
+    /// voxels the scan saw as empty and the share it never observed
+    /// ([`sgnn_runtime::bundle::FreeSpaceGrid`], two extra input channels), so the network can
+    /// tell carved free space from space nobody looked at. Default false (the paper's network).
+    pub free_space_input: bool,
 }
 
 impl Default for SgnnConfig {
@@ -46,6 +51,7 @@ impl Default for SgnnConfig {
             fcn_scales: 3,
             occupancy_only: false,
             max_sites: 400_000,
+            free_space_input: false,
         }
     }
 }
@@ -80,7 +86,8 @@ impl SgnnConfig {
         let widths = self.encoder_widths();
         let c_coarse = *widths.last().unwrap_or(&self.encoder_dim);
         let encoder = SparseEncoder::new(1, &widths, &mut rng, device);
-        let dense = self.dense.init(c_coarse, device);
+        let free_space = if self.free_space_input { FREE_SPACE_CHANNELS } else { 0 };
+        let dense = self.dense.init(c_coarse + free_space, device);
         let planes = vec![self.refine_dim; self.fcn_scales];
         let refinements = (1..self.levels)
             .map(|h| {
@@ -91,7 +98,7 @@ impl SgnnConfig {
             .collect();
         let surface =
             (!self.occupancy_only).then(|| SurfacePrediction::new(2 + self.refine_dim + widths[0], &planes, &mut rng, device));
-        Sgnn { encoder, dense, refinements, surface, levels: self.levels, max_sites: self.max_sites }
+        Sgnn { encoder, dense, refinements, surface, levels: self.levels, max_sites: self.max_sites, free_space }
     }
 }
 
@@ -99,7 +106,8 @@ impl SgnnConfig {
 ///
 /// # Shapes
 /// * input: sites at 1/1 with one feature (the input TSDF, voxel units, `|sdf| < τ`), crop size
-///   `dims` (multiples of `4·2^(L−1)`);
+///   `dims` (multiples of `4·2^(L−1)`), and the free-space shares `[B, 2, X, Y, Z]` on the dense
+///   grid (`dims / 2^(L−1)`; used only with [`SgnnConfig::free_space_input`]);
 /// * output: see [`SgnnOutput`].
 #[derive(Module, Debug)]
 pub struct Sgnn {
@@ -109,6 +117,17 @@ pub struct Sgnn {
     surface: Option<SurfacePrediction>,
     levels: usize,
     max_sites: usize,
+    /// Free-space channels appended to the dense stage's input (0 or 2).
+    free_space: usize,
+}
+
+/// The network's input: the sparse TSDF band and the free-space shares on the dense grid.
+#[derive(Clone, Debug)]
+pub struct SgnnInput {
+    /// Sites at 1/1 with their TSDF value `[n, 1]`.
+    pub sites: SparseTensor,
+    /// `[B, 2, X, Y, Z]`: known-empty and unobserved shares per dense cell.
+    pub free_space: Tensor<5>,
 }
 
 /// A sparse level's prediction on its candidate sites.
@@ -180,6 +199,11 @@ impl Sgnn {
         &self.dense
     }
 
+    /// True if the dense stage takes the free-space channels.
+    pub fn uses_free_space(&self) -> bool {
+        self.free_space > 0
+    }
+
     /// Appends the whole network to a bundle plan.
     pub fn export(&self, b: &mut PlanBuilder) {
         let l = self.levels;
@@ -188,7 +212,12 @@ impl Sgnn {
         let x = b.input();
         let (skips, coarse) = self.encoder.export(b, &x);
         b.stage("dense");
-        let grid = b.push("to_dense", |output| PlanOp::ToDense { input: coarse.clone(), output, stride: scale });
+        let grid = b.push("to_dense", |output| PlanOp::ToDense {
+            input: coarse.clone(),
+            output,
+            stride: scale,
+            free_space: self.uses_free_space(),
+        });
         let outputs = b.dense_outputs();
         b.mark(PlanOp::Dense { input: grid, outputs: outputs.clone() });
         let sp = b.push("sparsify", |output| PlanOp::Sparsify {
@@ -219,7 +248,7 @@ impl Sgnn {
     /// If sites leave the coordinate range.
     pub fn forward(
         &self,
-        input: &SparseTensor,
+        input: &SgnnInput,
         batch: usize,
         dims: [usize; 3],
         run: &[bool],
@@ -233,7 +262,7 @@ impl Sgnn {
     /// sparse structure fixed, e.g. for finite-difference checks.
     pub fn forward_with_pruning(
         &self,
-        input: &SparseTensor,
+        input: &SgnnInput,
         batch: usize,
         dims: [usize; 3],
         run: &[bool],
@@ -241,10 +270,12 @@ impl Sgnn {
         prune: &mut dyn FnMut(usize, &[f32]) -> Vec<u32>,
     ) -> Result<SgnnOutput, CoordError> {
         let l = self.levels;
-        let (skips, coarse) = self.encoder.forward(input, maps);
+        let (skips, coarse) = self.encoder.forward(&input.sites, maps);
         let scale = 1usize << (l - 1);
         let cdims = dims.map(|d| d / scale);
-        let dense = self.dense.forward(coarse.to_dense(batch, cdims));
+        let grid = coarse.to_dense(batch, cdims);
+        let grid = if self.uses_free_space() { Tensor::cat(vec![grid, input.free_space.clone()], 1) } else { grid };
+        let dense = self.dense.forward(grid);
         let mut out = SgnnOutput { dense, levels: Vec::new(), surface: None };
         if !run.get(1).copied().unwrap_or(false) {
             return Ok(out);
@@ -289,10 +320,46 @@ impl Sgnn {
         Ok(out)
     }
 
-    /// The input tensor of a batch: sites and their TSDF values.
+    /// The input of a batch: sites, their TSDF values, and one free-space grid per crop (all
+    /// of one size).
+    ///
+    /// # Errors
+    /// If sites leave the coordinate range.
+    ///
+    /// # Panics
+    /// If the grids differ in size (a sampler's crops all have one size).
+    pub fn input(
+        coords: Vec<Coord>,
+        sdf: Vec<f32>,
+        free_space: &[FreeSpaceGrid],
+        device: &Device,
+    ) -> Result<SgnnInput, CoordError> {
+        let sites = Sgnn::input_tensor(coords, sdf, device)?;
+        Ok(SgnnInput::new(sites, free_space, device))
+    }
+
+    /// The sparse part of an input: sites and their TSDF values.
     pub fn input_tensor(coords: Vec<Coord>, sdf: Vec<f32>, device: &Device) -> Result<SparseTensor, CoordError> {
         let n = coords.len();
         let set = Arc::new(CoordSet::new(coords, 1)?);
         Ok(SparseTensor::new(set, Tensor::<2>::from_data(TensorData::new(sdf, [n, 1]), device)))
+    }
+}
+
+impl SgnnInput {
+    /// An input from its sparse part and one free-space grid per crop.
+    ///
+    /// # Panics
+    /// If the grids differ in size (a sampler's crops all have one size).
+    pub fn new(sites: SparseTensor, free_space: &[FreeSpaceGrid], device: &Device) -> SgnnInput {
+        let dims = free_space.first().map_or([0; 3], |g| g.dims);
+        let mut data = Vec::with_capacity(free_space.iter().map(|g| g.data.len()).sum());
+        for g in free_space {
+            assert_eq!(g.dims, dims, "free-space grids of different sizes in one batch");
+            data.extend_from_slice(&g.data);
+        }
+        let shape = [free_space.len(), FREE_SPACE_CHANNELS, dims[0], dims[1], dims[2]];
+        let free_space = Tensor::<5>::from_data(TensorData::new(data, shape), device);
+        SgnnInput { sites, free_space }
     }
 }

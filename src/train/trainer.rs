@@ -147,8 +147,8 @@ pub struct TrainOptions {
     pub stop_at: Option<usize>,
 }
 
-fn batch_input(batch: &Batch, device: &Device) -> Result<crate::sparse::SparseTensor, CoordError> {
-    Sgnn::input_tensor(batch.input_coords.clone(), batch.input_sdf.clone(), device)
+fn batch_input(batch: &Batch, device: &Device) -> Result<crate::model::SgnnInput, CoordError> {
+    Sgnn::input(batch.input_coords.clone(), batch.input_sdf.clone(), &batch.free_space, device)
 }
 
 /// Trains (or continues) the run in `run` on `data`.

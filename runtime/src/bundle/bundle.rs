@@ -174,7 +174,10 @@ pub fn validate_plan(m: &Manifest, w: &Weights) -> Result<(), String> {
                 }
                 (vec![output], vec![Slot::Sparse(s[1])])
             }
-            PlanOp::ToDense { input, output, .. } => (vec![output], vec![Slot::Dense(sparse(&regs, input).map_err(at)?)]),
+            PlanOp::ToDense { input, output, free_space, .. } => {
+                let extra = if *free_space { super::FREE_SPACE_CHANNELS } else { 0 };
+                (vec![output], vec![Slot::Dense(sparse(&regs, input).map_err(at)? + extra)])
+            }
             PlanOp::Dense { input, outputs } => {
                 let c = dense(&regs, input).map_err(at)?;
                 if c != m.dense.input_channels {

@@ -15,7 +15,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 
 use super::executor::Reg;
-use super::{Bundle, CompleteError, Completion, ExecuteError, LevelResult, PlanOp, PlanResult, predicted_volume, scene_input};
+use super::{Bundle, CompleteError, Completion, ExecuteError, LevelResult, PlanOp, PlanResult, SceneInput, predicted_volume};
 use crate::fusion::TsdfVolume;
 use crate::sparse::{Coord, CoordSet, KernelMapCache};
 
@@ -41,22 +41,18 @@ struct Merged {
 pub fn complete_volume_chunked(bundle: &Bundle, input: &TsdfVolume, chunk: usize) -> Result<Completion, CompleteError> {
     let m = &bundle.manifest;
     let tau = m.truncation_voxels;
-    let scene = scene_input(input, m.voxel_size_m, tau, bundle.size_multiple())?;
-    let (lo, dims, n) = (scene.origin, scene.dims, scene.sites.len());
-    let result = bundle.execute_chunked(scene.sites, scene.tsdf, dims, chunk)?;
+    let scene = bundle.scene_input(input)?;
+    let (lo, n) = (scene.origin, scene.sites.len());
+    let dims = scene.dims;
+    let result = bundle.execute_chunked(scene, chunk)?;
     let volume = predicted_volume(input, tau, bundle.manifest.occupancy_logit_threshold, lo, &result)?;
     Ok(Completion { volume, origin: lo, dims, input_sites: n, result })
 }
 
 impl Bundle {
     /// [`Bundle::execute`] with the levels after the dense stage run in chunks of `chunk` voxels.
-    pub fn execute_chunked(
-        &self,
-        sites: Vec<Coord>,
-        tsdf: Vec<f32>,
-        dims: [usize; 3],
-        chunk: usize,
-    ) -> Result<PlanResult, ExecuteError> {
+    pub fn execute_chunked(&self, scene: SceneInput, chunk: usize) -> Result<PlanResult, ExecuteError> {
+        let SceneInput { sites, tsdf, dims, free_space, .. } = scene;
         let multiple = self.size_multiple();
         let (margin, core) = chunk_layout(chunk, multiple).map_err(ExecuteError::Input)?;
         let plan = &self.manifest.plan;
@@ -77,15 +73,9 @@ impl Bundle {
         let maps = KernelMapCache::new();
         let mut regs: HashMap<&str, Reg> = HashMap::new();
         let mut out = PlanResult::default();
-        if sites.len() != tsdf.len() || dims.iter().any(|&d| d == 0 || d % multiple != 0) {
-            return Err(ExecuteError::Input(format!(
-                "grid {dims:?} or {} sites / {} values do not fit",
-                sites.len(),
-                tsdf.len()
-            )));
-        }
+        self.check_input(&sites, &tsdf, &free_space, dims)?;
         let mut input = Some((sites, tsdf));
-        let stopped = self.run_ops(&plan[..split], 0, &mut regs, &mut input, dims, &mut out, &maps)?;
+        let stopped = self.run_ops(&plan[..split], 0, &mut regs, &mut input, &free_space, dims, &mut out, &maps)?;
         out.kernel_maps = maps.stats();
         if stopped {
             return Ok(out);
@@ -133,7 +123,16 @@ impl Bundle {
                     }
                     let chunk_maps = KernelMapCache::new();
                     let mut r = PlanResult::default();
-                    self.run_ops(&plan[split..], split, &mut chunk_regs, &mut None, [chunk; 3], &mut r, &chunk_maps)?;
+                    self.run_ops(
+                        &plan[split..],
+                        split,
+                        &mut chunk_regs,
+                        &mut None,
+                        &free_space,
+                        [chunk; 3],
+                        &mut r,
+                        &chunk_maps,
+                    )?;
                     let st = chunk_maps.stats();
                     out.kernel_maps.builds += st.builds;
                     out.kernel_maps.hits += st.hits;

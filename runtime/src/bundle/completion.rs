@@ -1,7 +1,7 @@
 //! Scene completion of a whole fused volume with a bundle: input sites from the volume, the
 //! layer plan, and the predicted TSDF as a volume on the same grid.
 
-use super::{Bundle, ExecuteError, PlanResult};
+use super::{Bundle, ExecuteError, FreeSpaceGrid, PlanResult};
 use crate::fusion::{BLOCK_VOXELS, TsdfVolume, voxel_of};
 use crate::sparse::Coord;
 
@@ -43,11 +43,27 @@ pub struct SceneInput {
     pub sites: Vec<Coord>,
     /// Their TSDF values, voxel units.
     pub tsdf: Vec<f32>,
+    /// What the input saw as empty or never observed, per cell of the dense grid (used by
+    /// bundles trained with free-space input).
+    pub free_space: FreeSpaceGrid,
 }
 
 /// The network input of a whole volume fused at `voxel_size` with truncation `tau` voxels: every
-/// voxel with `|tsdf| < τ`, on the bounding box padded up to multiples of `multiple` voxels.
-pub fn scene_input(input: &TsdfVolume, voxel_size: f32, tau: f32, multiple: usize) -> Result<SceneInput, CompleteError> {
+/// voxel with `|tsdf| < τ`, on the bounding box padded up to multiples of `multiple` voxels, and
+/// the free-space shares on the dense grid of `dense_stride` voxels per cell (`multiple` must be
+/// a multiple of it; [`Bundle::scene_input`] passes the bundle's values).
+pub fn scene_input(
+    input: &TsdfVolume,
+    voxel_size: f32,
+    tau: f32,
+    multiple: usize,
+    dense_stride: usize,
+) -> Result<SceneInput, CompleteError> {
+    if dense_stride == 0 || !multiple.is_multiple_of(dense_stride) {
+        return Err(CompleteError::Mismatch(format!(
+            "the grid multiple {multiple} is not a multiple of the dense stride {dense_stride}"
+        )));
+    }
     let vs = input.grid().voxel_size;
     if (vs - voxel_size).abs() > 1e-6 * voxel_size.max(1e-6) {
         return Err(CompleteError::Mismatch(format!(
@@ -88,17 +104,26 @@ pub fn scene_input(input: &TsdfVolume, voxel_size: f32, tau: f32, multiple: usiz
     }
     let sites: Vec<Coord> = voxels.iter().map(|(v, _)| Coord::new(0, v[0] - lo[0], v[1] - lo[1], v[2] - lo[2])).collect();
     let tsdf: Vec<f32> = voxels.iter().map(|(_, s)| *s).collect();
-    Ok(SceneInput { origin: lo, dims, sites, tsdf })
+    let free_space = FreeSpaceGrid::from_volume(input, lo, dims, dense_stride);
+    Ok(SceneInput { origin: lo, dims, sites, tsdf, free_space })
+}
+
+impl Bundle {
+    /// [`scene_input`] with this bundle's voxel size, truncation, size multiple and dense stride.
+    pub fn scene_input(&self, input: &TsdfVolume) -> Result<SceneInput, CompleteError> {
+        let m = &self.manifest;
+        scene_input(input, m.voxel_size_m, m.truncation_voxels, self.size_multiple(), self.dense_stride())
+    }
 }
 
 /// Completes `input` (fused at the bundle's voxel size and truncation).
 pub fn complete_volume(bundle: &Bundle, input: &TsdfVolume) -> Result<Completion, CompleteError> {
     let m = &bundle.manifest;
     let tau = m.truncation_voxels;
-    let scene = scene_input(input, m.voxel_size_m, tau, bundle.size_multiple())?;
+    let scene = bundle.scene_input(input)?;
     let (lo, dims) = (scene.origin, scene.dims);
     let input_sites = scene.sites.len();
-    let result = bundle.execute(scene.sites, scene.tsdf, dims)?;
+    let result = bundle.execute(scene)?;
     let volume = predicted_volume(input, tau, m.occupancy_logit_threshold, lo, &result)?;
     Ok(Completion { volume, origin: lo, dims, input_sites, result })
 }

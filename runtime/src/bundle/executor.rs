@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::{Bundle, ConvKind, PlanOp};
+use super::{Bundle, ConvKind, FREE_SPACE_CHANNELS, FreeSpaceGrid, PlanOp, SceneInput};
 use crate::sparse::{
     CacheStats, ConvWeights, Coord, CoordError, CoordSet, KernelMapCache, Linear, RowMap, concat_skip, conv_forward, gather_rows,
 };
@@ -83,20 +83,28 @@ pub(super) enum Reg {
 }
 
 impl Bundle {
-    /// Runs the plan on input sites (local voxel coordinates in `[0, dims)`, batch 0) with their
-    /// TSDF values; `dims` must be multiples of [`Bundle::size_multiple`].
-    pub fn execute(&self, sites: Vec<Coord>, tsdf: Vec<f32>, dims: [usize; 3]) -> Result<PlanResult, ExecuteError> {
-        self.check_input(&sites, &tsdf, dims)?;
+    /// Runs the plan on a scene's input sites (local voxel coordinates in `[0, dims)`, batch 0)
+    /// with their TSDF values and free-space shares; `dims` must be multiples of
+    /// [`Bundle::size_multiple`] (see [`Bundle::scene_input`]).
+    pub fn execute(&self, scene: SceneInput) -> Result<PlanResult, ExecuteError> {
+        let SceneInput { sites, tsdf, dims, free_space, .. } = scene;
+        self.check_input(&sites, &tsdf, &free_space, dims)?;
         let maps = KernelMapCache::new();
         let mut regs: HashMap<&str, Reg> = HashMap::new();
         let mut out = PlanResult::default();
         let mut input = Some((sites, tsdf));
-        self.run_ops(&self.manifest.plan, 0, &mut regs, &mut input, dims, &mut out, &maps)?;
+        self.run_ops(&self.manifest.plan, 0, &mut regs, &mut input, &free_space, dims, &mut out, &maps)?;
         out.kernel_maps = maps.stats();
         Ok(out)
     }
 
-    fn check_input(&self, sites: &[Coord], tsdf: &[f32], dims: [usize; 3]) -> Result<(), ExecuteError> {
+    pub(super) fn check_input(
+        &self,
+        sites: &[Coord],
+        tsdf: &[f32],
+        free_space: &FreeSpaceGrid,
+        dims: [usize; 3],
+    ) -> Result<(), ExecuteError> {
         let multiple = self.size_multiple();
         if dims.iter().any(|&d| d == 0 || d % multiple != 0) {
             return Err(ExecuteError::Input(format!("grid {dims:?} is not a multiple of {multiple} voxels")));
@@ -104,7 +112,30 @@ impl Bundle {
         if sites.len() != tsdf.len() {
             return Err(ExecuteError::Input(format!("{} sites but {} values", sites.len(), tsdf.len())));
         }
+        let stride = self.dense_stride();
+        let cells = dims.map(|d| d / stride);
+        let wants = free_space.stride != stride
+            || free_space.dims != cells
+            || free_space.data.len() != FREE_SPACE_CHANNELS * cells.iter().product::<usize>();
+        if self.uses_free_space() && wants {
+            return Err(ExecuteError::Input(format!(
+                "the free-space grid is {:?} cells of {} voxels ({} values), the plan needs {cells:?} cells of {stride}",
+                free_space.dims,
+                free_space.stride,
+                free_space.data.len()
+            )));
+        }
         Ok(())
+    }
+
+    /// True if the plan feeds the input's free-space shares to the dense stage.
+    pub fn uses_free_space(&self) -> bool {
+        self.manifest.plan.iter().any(|op| matches!(op, PlanOp::ToDense { free_space: true, .. }))
+    }
+
+    /// Input voxels per cell of the dense stage's grid (`2^(levels − 1)`).
+    pub fn dense_stride(&self) -> usize {
+        1 << (self.manifest.levels - 1)
     }
 
     /// Runs `ops` (plan indices from `offset`) over `regs`; returns true if the hierarchy stopped
@@ -116,6 +147,7 @@ impl Bundle {
         offset: usize,
         regs: &mut HashMap<&'a str, Reg>,
         input: &mut Option<(Vec<Coord>, Vec<f32>)>,
+        free_space: &FreeSpaceGrid,
         dims: [usize; 3],
         out: &mut PlanResult,
         maps: &KernelMapCache,
@@ -222,19 +254,26 @@ impl Bundle {
                     let lin = Linear { c_in: shape[0], c_out: shape[1], w: w.to_vec(), b: tensor(bias)? };
                     (output, Reg::Sparse { set, c: lin.c_out, data: lin.forward(&x) })
                 }
-                PlanOp::ToDense { input, output, stride } => {
+                PlanOp::ToDense { input, output, stride, free_space: with_free_space } => {
                     let (set, c, x) = sparse(regs, input)?;
                     let d = dims.map(|n| n / *stride as usize);
                     let cells = d[0] * d[1] * d[2];
-                    let mut data = vec![0.0f32; c * cells];
+                    let extra = if *with_free_space { FREE_SPACE_CHANNELS } else { 0 };
+                    let mut data = vec![0.0f32; (c + extra) * cells];
                     for (r, s) in set.coords().iter().enumerate() {
                         let cell = local_cell(*s, d).ok_or_else(|| err(format!("site {s:?} outside the dense grid {d:?}")))?;
                         for ch in 0..c {
                             data[ch * cells + cell] = x[r * c + ch];
                         }
                     }
+                    if extra > 0 {
+                        if free_space.dims != d || free_space.data.len() != extra * cells {
+                            return Err(err(format!("the free-space grid is {:?} cells, the dense grid {d:?}", free_space.dims)));
+                        }
+                        data[c * cells..].copy_from_slice(&free_space.data);
+                    }
                     out.dense_dims = d;
-                    (output, Reg::Dense { c, data })
+                    (output, Reg::Dense { c: c + extra, data })
                 }
                 PlanOp::Dense { input, outputs } => {
                     let (c, data) = match regs.get(input.as_str()) {

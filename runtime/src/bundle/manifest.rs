@@ -124,6 +124,10 @@ pub enum PlanOp {
         output: String,
         /// Tensor stride of the input's set.
         stride: u32,
+        /// Append the input's free-space shares ([`super::FreeSpaceGrid`], two channels) after
+        /// the features. Absent (false) in bundles from before free-space input.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        free_space: bool,
     },
     /// The dense stage (`dense.onnx`): input `[1, C, X, Y, Z]` → occupancy logits, distances
     /// `[1, 1, X, Y, Z]` and features `[1, F, X, Y, Z]`.

@@ -9,6 +9,7 @@ mod chunked;
 mod completion;
 mod dense_stage;
 mod executor;
+mod free_space;
 mod golden;
 mod manifest;
 mod weights;
@@ -22,6 +23,7 @@ pub use completion::{
 };
 pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};
+pub use free_space::{FREE_SPACE_CHANNELS, FreeSpaceGrid};
 pub use golden::{Golden, GoldenLevel};
 pub use manifest::{BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, Manifest, PlanOp, fnv1a64_hex};
 pub use weights::Weights;

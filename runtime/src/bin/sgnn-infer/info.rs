@@ -55,6 +55,14 @@ fn bundle_info(a: &InfoArgs) -> anyhow::Result<()> {
         ),
         ("sparse weights", format!("{} tensors, {} values", b.weights.len(), b.weights.parameters())),
         ("dense stage", format!("{} [{} ch] → {:?}", m.dense.input, m.dense.input_channels, m.dense.outputs)),
+        (
+            "free-space input",
+            if b.uses_free_space() {
+                format!("yes: known-empty and unobserved shares per {}³-voxel dense cell", b.dense_stride())
+            } else {
+                "no (the TSDF band only)".into()
+            },
+        ),
         ("grid multiple", format!("{} voxels", b.size_multiple())),
         ("files", files.join(", ")),
     ];
