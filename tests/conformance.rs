@@ -151,4 +151,25 @@ fn damaged_bundles_are_rejected_with_the_file_named() {
     let d = copy("missing");
     std::fs::remove_file(d.join("dense.onnx")).expect("rm");
     expect_err(&d, "dense.onnx", "");
+    // Files are plain names the format defines: never a path, a device or a symlink.
+    for (tag, name) in [("devzero", "/dev/zero"), ("dotdot", "../good/dense.onnx"), ("other", "model.bin")] {
+        let d = copy(tag);
+        std::fs::write(d.join("manifest.json"), m.replacen("\"dense.onnx\"", &format!("{name:?}"), 1)).expect("write");
+        expect_err(&d, "manifest.json", "a bundle holds only dense.onnx and sparse.safetensors");
+    }
+    let d = copy("twice");
+    std::fs::write(d.join("manifest.json"), m.replacen("\"sparse.safetensors\"", "\"dense.onnx\"", 1)).expect("write");
+    expect_err(&d, "manifest.json", "appears twice");
+    #[cfg(unix)]
+    {
+        let d = copy("symlink");
+        std::fs::remove_file(d.join("dense.onnx")).expect("rm");
+        std::os::unix::fs::symlink(good.join("dense.onnx"), d.join("dense.onnx")).expect("symlink");
+        expect_err(&d, "dense.onnx", "not a regular file");
+    }
+    // An absurd level count is refused before anything is sized by it.
+    let d = copy("levels");
+    let levels = m.lines().find(|l| l.trim_start().starts_with("\"levels\"")).expect("levels line").to_string();
+    std::fs::write(d.join("manifest.json"), m.replacen(&levels, "  \"levels\": 1000000000000,", 1)).expect("write");
+    expect_err(&d, "manifest.json", "levels 1000000000000");
 }

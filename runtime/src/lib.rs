@@ -37,5 +37,7 @@ pub mod tsdf;
 mod atomic_write;
 mod rng;
 
-pub use atomic_write::{AtomicWriteError, atomic_write, atomic_write_bytes, temporary_path};
+pub use atomic_write::{
+    AtomicWriteError, atomic_write, atomic_write_bytes, replace_dir, sync_dir_tree, sync_parent, temporary_dir, temporary_path,
+};
 pub use rng::SplitMix64;

@@ -6,6 +6,7 @@
 
 mod support;
 
+mod atomic_output;
 mod blend;
 mod cli;
 mod free_space;

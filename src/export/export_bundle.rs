@@ -125,31 +125,29 @@ pub fn export_bundle(
     validate_plan(&manifest, &b.weights).map_err(|e| invalid(format!("exported plan is inconsistent: {e}")))?;
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(io(parent))?;
-    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "bundle".into());
-    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
+    if out.file_name().is_none() {
+        return Err(invalid(format!("{}: not a folder name for a bundle", out.display())));
     }
-    std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
-    let json = serde_json::to_string_pretty(&manifest).map_err(|e| invalid(e.to_string()))?;
-    let files = [("dense.onnx", &onnx[..]), ("sparse.safetensors", &sparse[..]), ("manifest.json", json.as_bytes())];
-    for (f, bytes) in files.into_iter().chain(extras.iter().map(|(f, b)| (f.as_str(), &b[..]))) {
-        let p = tmp.join(f);
-        if Path::new(f).is_absolute() || f.split('/').any(|c| c == "..") {
-            return Err(invalid(format!("extra file {f:?} must be a relative path inside the bundle")));
+    let tmp = sgnn_runtime::temporary_dir(out).map_err(io(out))?;
+    let result = (|| {
+        let json = serde_json::to_string_pretty(&manifest).map_err(|e| invalid(e.to_string()))?;
+        let files = [("dense.onnx", &onnx[..]), ("sparse.safetensors", &sparse[..]), ("manifest.json", json.as_bytes())];
+        for (f, bytes) in files.into_iter().chain(extras.iter().map(|(f, b)| (f.as_str(), &b[..]))) {
+            let p = tmp.join(f);
+            if Path::new(f).is_absolute() || f.split('/').any(|c| c == "..") {
+                return Err(invalid(format!("extra file {f:?} must be a relative path inside the bundle")));
+            }
+            if let Some(d) = p.parent() {
+                std::fs::create_dir_all(d).map_err(io(d))?;
+            }
+            std::fs::write(&p, bytes).map_err(io(&p))?;
         }
-        if let Some(d) = p.parent() {
-            std::fs::create_dir_all(d).map_err(io(d))?;
-        }
-        std::fs::write(&p, bytes).map_err(io(&p))?;
+        // One atomic exchange on Linux: there is no moment without a complete bundle at `out`.
+        sgnn_runtime::replace_dir(&tmp, out).map_err(io(out))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
     }
-    let old = parent.join(format!(".{name}.old-{}", std::process::id()));
-    if out.exists() {
-        std::fs::rename(out, &old).map_err(io(out))?;
-    }
-    std::fs::rename(&tmp, out).map_err(io(out))?;
-    if old.exists() {
-        std::fs::remove_dir_all(&old).map_err(io(&old))?;
-    }
+    result?;
     Ok(manifest)
 }

@@ -74,11 +74,7 @@ pub fn save_checkpoint(
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     let name = format!("step-{:07}", state.step);
     let final_dir = dir.join(&name);
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
-    }
-    std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
+    let tmp = sgnn_runtime::temporary_dir(&final_dir).map_err(io(&final_dir))?;
     let record = |path: &Path, r: Result<Bytes, burn::store::RecordError>| -> Result<(), CheckpointError> {
         let bytes = r.map_err(|e| CheckpointError::Record { path: path.into(), message: e.to_string() })?;
         std::fs::write(path, &bytes[..]).map_err(io(path))
@@ -87,14 +83,9 @@ pub fn save_checkpoint(
     record(&tmp.join("optimizer.bpk"), optimizer.into_bytes())?;
     let p = tmp.join("state.json");
     std::fs::write(&p, serde_json::to_string_pretty(state).unwrap_or_default()).map_err(io(&p))?;
-    for f in ["model.bpk", "optimizer.bpk", "state.json"] {
-        let p = tmp.join(f);
-        std::fs::File::open(&p).and_then(|f| f.sync_all()).map_err(io(&p))?;
-    }
-    if final_dir.exists() {
-        std::fs::remove_dir_all(&final_dir).map_err(io(&final_dir))?;
-    }
-    std::fs::rename(&tmp, &final_dir).map_err(io(&final_dir))?;
+    // Synced, then swapped in atomically (a checkpoint of this step written before is replaced
+    // without a moment in which neither exists).
+    sgnn_runtime::replace_dir(&tmp, &final_dir).map_err(io(&final_dir))?;
     let latest = serde_json::to_string_pretty(&Latest { checkpoint: name.clone(), step: state.step }).unwrap_or_default();
     let p = run.join("latest.json");
     sgnn_runtime::atomic_write_bytes(&p, latest.as_bytes()).map_err(io(&p))?;

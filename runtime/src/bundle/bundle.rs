@@ -65,8 +65,9 @@ impl Bundle {
     /// shapes against the plan, and that the dense stage parses.
     pub fn load(dir: &Path) -> Result<Bundle, BundleError> {
         let mpath = dir.join("manifest.json");
-        let text = std::fs::read_to_string(&mpath).map_err(|source| BundleError::Io { path: mpath.clone(), source })?;
         let invalid = |path: &Path, what: String| BundleError::Invalid { path: path.into(), what };
+        let bytes = read_regular(&mpath, MAX_MANIFEST_BYTES, None)?;
+        let text = String::from_utf8(bytes).map_err(|_| invalid(&mpath, "not UTF-8 text".into()))?;
         let manifest: Manifest =
             serde_json::from_str(&text).map_err(|e| invalid(&mpath, format!("not a bundle manifest: {e}")))?;
         if manifest.format != BUNDLE_FORMAT {
@@ -81,13 +82,23 @@ impl Bundle {
                 format!("occupancy_logit_threshold {} is not a finite number", manifest.occupancy_logit_threshold),
             ));
         }
+        if !(2..=MAX_LEVELS).contains(&manifest.levels) {
+            return Err(invalid(&mpath, format!("levels {}: a bundle has 2 to {MAX_LEVELS}", manifest.levels)));
+        }
         let mut files = HashMap::new();
         for f in &manifest.files {
-            let p = dir.join(&f.name);
-            let bytes = std::fs::read(&p).map_err(|source| BundleError::Io { path: p.clone(), source })?;
-            if bytes.len() as u64 != f.bytes {
-                return Err(invalid(&p, format!("{} bytes, the manifest says {}", bytes.len(), f.bytes)));
+            // Only the format's own files, as plain names inside the folder: never a path.
+            if !BUNDLE_FILES.contains(&f.name.as_str()) {
+                return Err(invalid(
+                    &mpath,
+                    format!("file entry {:?}: a bundle holds only {}", f.name, BUNDLE_FILES.join(" and ")),
+                ));
             }
+            if files.contains_key(&f.name) {
+                return Err(invalid(&mpath, format!("file entry {:?} appears twice", f.name)));
+            }
+            let p = dir.join(&f.name);
+            let bytes = read_regular(&p, MAX_FILE_BYTES, Some(f.bytes))?;
             let sum = fnv1a64_hex(&bytes);
             if sum != f.fnv1a64 {
                 return Err(invalid(&p, format!("checksum {sum} does not match the manifest's {}", f.fnv1a64)));
@@ -103,6 +114,43 @@ impl Bundle {
         validate_plan(&manifest, &weights).map_err(|e| invalid(&mpath, format!("plan: {e}")))?;
         Ok(Bundle { dir: dir.into(), manifest, weights, dense })
     }
+}
+
+/// The files a bundle's manifest may list (besides itself).
+pub const BUNDLE_FILES: [&str; 2] = ["dense.onnx", "sparse.safetensors"];
+/// Largest manifest read, bytes.
+const MAX_MANIFEST_BYTES: u64 = 64 << 20;
+/// Largest weights or ONNX file read, bytes.
+const MAX_FILE_BYTES: u64 = 2 << 30;
+/// Most hierarchy levels a bundle may declare.
+const MAX_LEVELS: usize = 8;
+
+/// Reads `path` if it is a regular file (not a symlink, device or folder) of at most `limit`
+/// bytes, and of exactly `expect` bytes if given, checked before anything is read.
+fn read_regular(path: &Path, limit: u64, expect: Option<u64>) -> Result<Vec<u8>, BundleError> {
+    let io = |source| BundleError::Io { path: path.into(), source };
+    let invalid = |what: String| BundleError::Invalid { path: path.into(), what };
+    let meta = std::fs::symlink_metadata(path).map_err(io)?;
+    if !meta.file_type().is_file() {
+        return Err(invalid("not a regular file (a bundle's files are plain files inside its folder)".into()));
+    }
+    if let Some(n) = expect
+        && meta.len() != n
+    {
+        return Err(invalid(format!("{} bytes, the manifest says {n}", meta.len())));
+    }
+    if meta.len() > limit {
+        return Err(invalid(format!("{} bytes, more than the {limit} a bundle file may have", meta.len())));
+    }
+    use std::io::Read;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path).map_err(io)?.take(limit + 1).read_to_end(&mut bytes).map_err(io)?;
+    if let Some(n) = expect
+        && bytes.len() as u64 != n
+    {
+        return Err(invalid(format!("{} bytes read, the manifest says {n}", bytes.len())));
+    }
+    Ok(bytes)
 }
 
 /// Follows the channel counts through the plan and checks every weight shape.
