@@ -241,7 +241,7 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err:#}");
+            eprintln!("error: {}", sgnn::runtime::error_chain(err.as_ref()));
             ExitCode::FAILURE
         }
     }
@@ -344,8 +344,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let (model, config, state, _) = sgnn::export::load_trained(&checkpoint)?;
             let volume = sgnn::runtime::tsdf::read_tsdf(&input)?.volume;
             let stride = 1usize << (config.model.levels - 1);
-            let scene = sgnn::runtime::bundle::scene_input(&volume, config.voxel_size, 3.0, 4 * stride, stride)
-                .with_context(|| input.display().to_string())?;
+            let scene =
+                sgnn::runtime::bundle::scene_input(&volume, config.voxel_size, 3.0, 4 * stride, stride, &Default::default())
+                    .with_context(|| input.display().to_string())?;
             let t = std::time::Instant::now();
             let result = model.predict_scene(&scene)?;
             let seconds = t.elapsed().as_secs_f64();

@@ -35,9 +35,13 @@ pub mod sparse;
 pub mod tsdf;
 
 mod atomic_write;
+mod error_chain;
+mod memory_budget;
 mod rng;
 
 pub use atomic_write::{
     AtomicWriteError, atomic_write, atomic_write_bytes, replace_dir, sync_dir_tree, sync_parent, temporary_dir, temporary_path,
 };
+pub use error_chain::error_chain;
+pub use memory_budget::{BudgetError, MemoryBudget};
 pub use rng::SplitMix64;

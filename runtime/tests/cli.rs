@@ -185,3 +185,72 @@ fn bad_tsdf_and_outputs_fail_cleanly() {
     fails(&run_infer(&["mesh", s(&bad), "-o", s(&keep)]), &["corrupt.tsdf"]);
     assert_eq!(std::fs::read(&keep).expect("keep"), b"previous");
 }
+
+/// CRC-32 (ISO-HDLC), as PNG chunks use it.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 == 1 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}
+
+#[test]
+fn crafted_inputs_fail_before_taking_memory() {
+    let dir = Scratch::new("cli-crafted");
+    // A depth PNG whose header declares 60000×60000 pixels (its data is 2×2): refused from the
+    // header, before a 7 GB buffer.
+    let scan = fixture(&dir, "huge-png");
+    let png = scan.join("depth/000001.png");
+    write_raw_png(&png, 2, 2, &[1000; 4]);
+    let mut bytes = std::fs::read(&png).expect("png");
+    assert_eq!(&bytes[12..16], b"IHDR");
+    bytes[16..20].copy_from_slice(&60000u32.to_be_bytes());
+    bytes[20..24].copy_from_slice(&60000u32.to_be_bytes());
+    let crc = crc32(&bytes[12..29]);
+    bytes[29..33].copy_from_slice(&crc.to_be_bytes());
+    std::fs::write(&png, &bytes).expect("write");
+    fuse_fails(&dir, &scan, &[], &["000001.png", "60000×60000", "pixels a depth frame may have"]);
+
+    // A focal length of a hundredth of a pixel: every ray nearly parallel to the image plane.
+    let scan = fixture(&dir, "tiny-focal");
+    let cam = scan.join("camera.json");
+    let mut k: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&cam).expect("camera")).expect("json");
+    let key = ["fx", "fx_px", "focal_x"].into_iter().find(|f| k.get(*f).is_some()).expect("a focal-length field");
+    k[key] = serde_json::json!(0.01);
+    std::fs::write(&cam, k.to_string()).expect("write");
+    fuse_fails(&dir, &scan, &[], &["camera.json", "off the optical axis"]);
+
+    // A .tsdf with two voxels 100 000 voxels apart: the dense coarse grid over its box would
+    // take petabytes; refused naming the box, and --max-memory bounds a normal scene too.
+    let model = crate::support::root().join("models/default");
+    let mut v = sgnn_runtime::fusion::TsdfVolume::new(
+        sgnn_runtime::fusion::VoxelGrid { voxel_size: 0.04, alignment: sgnn_runtime::geometry::UpAlignment::NONE },
+        3.0,
+    );
+    v.set_fused([0, 0, 0], 0.5, 1.0).expect("in range");
+    v.set_fused([100_000, 100_000, 10], -0.5, 1.0).expect("in range");
+    let far = dir.path("far.tsdf");
+    sgnn_runtime::tsdf::write_tsdf(&far, &v, serde_json::json!({})).expect("write");
+    let out = dir.path("out");
+    std::fs::create_dir_all(&out).expect("out");
+    let glb = out.join("c.glb");
+    fails(
+        &run_infer(&["complete", s(&far), "-m", s(&model), "-o", s(&glb)]),
+        &["dense coarse grid", "4000.0 × 4000.0", "memory budget", "--max-memory"],
+    );
+    let scan = fixture(&dir, "scan");
+    fails(
+        &run_infer(&["complete", s(&scan), "-m", s(&model), "-o", s(&glb), "--max-memory", "1K"]),
+        &["memory budget of 1.0 KiB"],
+    );
+    // A malformed size is a usage error (clap's exit code 2), named.
+    let o = run_infer(&["complete", s(&scan), "-m", s(&model), "-o", s(&glb), "--max-memory", "lots"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--max-memory") && stderr(&o).contains("4G"), "{}", stderr(&o));
+    let left: Vec<_> = std::fs::read_dir(&out).expect("out").flatten().map(|e| e.file_name()).collect();
+    assert!(left.is_empty(), "output folder holds {left:?}");
+}

@@ -68,7 +68,7 @@ fn shares_of_carved_observed_and_unseen_cells() {
     let slab = cell([1, 1, 1]);
     assert!(g.unobserved(slab) < 1.0 && g.empty(slab) + g.unobserved(slab) < 1.0);
     // scene_input carries the grid at the dense stride, over the padded scene.
-    let s = scene_input(&v, 0.04, 3.0, 32, 8).expect("scene input");
+    let s = scene_input(&v, 0.04, 3.0, 32, 8, &Default::default()).expect("scene input");
     assert_eq!(s.free_space, FreeSpaceGrid::from_volume(&v, s.origin, s.dims, 8));
-    assert!(scene_input(&v, 0.04, 3.0, 32, 6).is_err(), "a stride that does not divide the multiple");
+    assert!(scene_input(&v, 0.04, 3.0, 32, 6, &Default::default()).is_err(), "a stride that does not divide the multiple");
 }

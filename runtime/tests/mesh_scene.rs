@@ -93,3 +93,18 @@ fn obj_and_ply_meshes_load() {
         assert!(e.contains(name), "{e}");
     }
 }
+
+#[test]
+fn a_ply_header_cannot_reserve_what_the_file_does_not_hold() {
+    let dir = Scratch::new("ply-huge");
+    for (name, format) in [("binary.ply", "binary_little_endian"), ("ascii.ply", "ascii")] {
+        let p = dir.path(name);
+        let header = format!(
+            "ply\nformat {format} 1.0\nelement vertex 1099511627776\nproperty float x\nproperty float y\nproperty float z\n\
+             element face 1099511627776\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n"
+        );
+        std::fs::write(&p, header).expect("write");
+        let e = MeshScene::load(&p, false).err().expect("a PLY promising 2^40 vertices in a few bytes loads").to_string();
+        assert!(e.contains(name), "{e}");
+    }
+}

@@ -107,8 +107,15 @@ impl Completer<'_> {
             Completer::Bundle(b) => complete_volume(b, input).map(|d| (d.volume, d.input_sites)).map_err(|e| e.to_string()),
             Completer::Burn(model, voxel) => {
                 let tau = self.truncation();
-                let scene = scene_input(input, *voxel, tau, 4usize << (model.levels() - 1), 1usize << (model.levels() - 1))
-                    .map_err(|e| e.to_string())?;
+                let scene = scene_input(
+                    input,
+                    *voxel,
+                    tau,
+                    4usize << (model.levels() - 1),
+                    1usize << (model.levels() - 1),
+                    &Default::default(),
+                )
+                .map_err(|e| e.to_string())?;
                 let result = model.predict_scene(&scene).map_err(|e| e.to_string())?;
                 let v = predicted_volume(input, tau, 0.0, scene.origin, &result).map_err(|e| e.to_string())?;
                 Ok((v, scene.sites.len()))

@@ -40,6 +40,8 @@ pub struct Bundle {
     pub weights: Weights,
     /// The dense stage.
     pub dense: DenseStage,
+    /// Memory the buffers sized by a scene may take (default: half the machine's memory).
+    pub budget: crate::MemoryBudget,
 }
 
 /// What a register holds, for plan validation.
@@ -112,7 +114,7 @@ impl Bundle {
         let dense =
             DenseStage::parse(get("dense.onnx")?).map_err(|e| invalid(&dpath, format!("not a loadable ONNX model: {e}")))?;
         validate_plan(&manifest, &weights).map_err(|e| invalid(&mpath, format!("plan: {e}")))?;
-        Ok(Bundle { dir: dir.into(), manifest, weights, dense })
+        Ok(Bundle { dir: dir.into(), manifest, weights, dense, budget: crate::MemoryBudget::default() })
     }
 }
 

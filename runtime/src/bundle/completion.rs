@@ -14,7 +14,14 @@ pub enum CompleteError {
     /// Running the plan failed.
     #[error(transparent)]
     Execute(#[from] ExecuteError),
+    /// The scene does not fit the memory budget.
+    #[error(transparent)]
+    Budget(#[from] crate::BudgetError),
 }
+
+/// Bytes the dense stage takes per cell of its grid (its input, activations and outputs,
+/// rounded up from the default network's ≈ 100 floats per cell).
+pub const DENSE_BYTES_PER_CELL: u64 = 1024;
 
 /// A completed scene.
 #[derive(Clone, Debug)]
@@ -58,6 +65,7 @@ pub fn scene_input(
     tau: f32,
     multiple: usize,
     dense_stride: usize,
+    budget: &crate::MemoryBudget,
 ) -> Result<SceneInput, CompleteError> {
     if dense_stride == 0 || !multiple.is_multiple_of(dense_stride) {
         return Err(CompleteError::Mismatch(format!(
@@ -104,6 +112,17 @@ pub fn scene_input(
     }
     let sites: Vec<Coord> = voxels.iter().map(|(v, _)| Coord::new(0, v[0] - lo[0], v[1] - lo[1], v[2] - lo[2])).collect();
     let tsdf: Vec<f32> = voxels.iter().map(|(_, s)| *s).collect();
+    let cells = dims.iter().map(|&d| (d / dense_stride) as u64).product::<u64>();
+    let extent = [0, 1, 2].map(|k| f64::from(hi[k] - lo[k] + 1) * f64::from(vs));
+    budget.check(
+        format!(
+            "the dense coarse grid over the scene's {:.1} × {:.1} × {:.1} m bounding box ({} cells)",
+            extent[0], extent[1], extent[2], cells
+        ),
+        crate::MemoryBudget::bytes_of(cells, DENSE_BYTES_PER_CELL),
+        "a stray camera pose or a far-away voxel usually causes this: check the scan's extent \
+         (sgnn-infer info), drop the frames that jump, crop the volume, or raise --max-memory",
+    )?;
     let free_space = FreeSpaceGrid::from_volume(input, lo, dims, dense_stride);
     Ok(SceneInput { origin: lo, dims, sites, tsdf, free_space })
 }
@@ -112,7 +131,7 @@ impl Bundle {
     /// [`scene_input`] with this bundle's voxel size, truncation, size multiple and dense stride.
     pub fn scene_input(&self, input: &TsdfVolume) -> Result<SceneInput, CompleteError> {
         let m = &self.manifest;
-        scene_input(input, m.voxel_size_m, m.truncation_voxels, self.size_multiple(), self.dense_stride())
+        scene_input(input, m.voxel_size_m, m.truncation_voxels, self.size_multiple(), self.dense_stride(), &self.budget)
     }
 }
 

@@ -43,6 +43,9 @@ pub enum ExecuteError {
     /// The input does not fit the network.
     #[error("{0}")]
     Input(String),
+    /// A buffer sized by the scene does not fit the memory budget.
+    #[error(transparent)]
+    Budget(#[from] crate::BudgetError),
 }
 
 /// A sparse level's prediction.
@@ -245,6 +248,13 @@ impl Bundle {
                 }
                 PlanOp::Expand { input, output } => {
                     let (set, c, x) = sparse(regs, input)?;
+                    // Children's coordinates (16 B) and features (4 B per channel), eight each.
+                    let bytes = crate::MemoryBudget::bytes_of(set.len() as u64 * 8, 16 + 4 * c as u64);
+                    self.budget.check(
+                        format!("expanding {} kept sites into {} children", set.len(), 8 * set.len()),
+                        bytes,
+                        "complete the scene in chunks (--chunk 128), raise --occupancy-threshold, or raise --max-memory",
+                    )?;
                     let children = Arc::new(set.children()?);
                     (output, Reg::Sparse { set: children, c, data: gather_rows(&x, c, &RowMap::expansion(set.len())) })
                 }

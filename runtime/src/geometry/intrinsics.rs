@@ -20,6 +20,10 @@ pub struct PinholeIntrinsics {
     pub cy: f64,
 }
 
+/// The widest angle between a pixel's ray and the optical axis, per image axis, that intrinsics
+/// may give (a 170° field of view; depth cameras have 60–120°).
+pub const MAX_RAY_ANGLE_DEG: f64 = 85.0;
+
 /// Why intrinsics are unusable.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum IntrinsicsError {
@@ -38,6 +42,29 @@ pub enum IntrinsicsError {
     /// The image is smaller than 2×2 pixels.
     #[error("image size {0}×{1} is too small (at least 2×2 pixels)")]
     TooSmall(u32, u32),
+    /// Some pixel's ray is more than [`MAX_RAY_ANGLE_DEG`] from the optical axis: a focal length
+    /// far too short or a principal point far outside the image.
+    #[error(
+        "a {width}×{height} image with fx={fx}, fy={fy}, cx={cx}, cy={cy} sees rays {angle:.2}° off the optical axis, \
+         more than the {max}° of any pinhole depth camera (is the focal length in pixels?)",
+        max = MAX_RAY_ANGLE_DEG
+    )]
+    FieldOfView {
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+        /// fx as given.
+        fx: f64,
+        /// fy as given.
+        fy: f64,
+        /// cx as given.
+        cx: f64,
+        /// cy as given.
+        cy: f64,
+        /// The widest ray's angle per axis, degrees.
+        angle: f64,
+    },
 }
 
 impl PinholeIntrinsics {
@@ -56,6 +83,15 @@ impl PinholeIntrinsics {
         }
         if self.width < 2 || self.height < 2 {
             return Err(IntrinsicsError::TooSmall(self.width, self.height));
+        }
+        // The widest ray per axis, at the image's edge pixels: fusion's frustum boxes grow with
+        // its tangent.
+        let edge = |c: f64, n: u32, f: f64| c.abs().max((f64::from(n) - 1.0 - c).abs()) / f;
+        let tan = edge(self.cx, self.width, self.fx).max(edge(self.cy, self.height, self.fy));
+        let angle = tan.atan().to_degrees();
+        if angle > MAX_RAY_ANGLE_DEG {
+            let PinholeIntrinsics { width, height, fx, fy, cx, cy } = *self;
+            return Err(IntrinsicsError::FieldOfView { width, height, fx, fy, cx, cy, angle });
         }
         Ok(())
     }

@@ -3,6 +3,10 @@
 use std::io::{BufReader, BufWriter};
 use std::path::{Path, PathBuf};
 
+/// The most pixels a depth image may have (64 Mpx, eight times a 4K frame; depth cameras have
+/// at most about 1 Mpx).
+pub const MAX_DEPTH_PIXELS: u64 = 1 << 26;
+
 /// Why a depth image could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum DepthImageError {
@@ -29,6 +33,18 @@ pub enum DepthImageError {
         path: PathBuf,
         /// What was found instead.
         found: String,
+    },
+    /// The image is larger than any depth camera's.
+    #[error("{path}: depth image {width}×{height} has more than the {max} pixels a depth frame may have")]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+        /// The limit, pixels.
+        max: u64,
     },
     /// The image is too small to be a depth frame.
     #[error("{path}: depth image {width}×{height} is too small (at least 2×2 pixels)")]
@@ -88,7 +104,8 @@ impl DepthImage {
         self.depth[v as usize * self.width as usize + u as usize]
     }
 
-    /// Reads a 16-bit grayscale PNG and converts it to metres.
+    /// Reads a 16-bit grayscale PNG of at most [`MAX_DEPTH_PIXELS`] pixels and converts it to
+    /// metres.
     pub fn read_png(path: &Path, encoding: DepthEncoding) -> Result<DepthImage, DepthImageError> {
         let file = std::fs::File::open(path).map_err(|source| DepthImageError::Io { path: path.into(), source })?;
         let decode = |source| DepthImageError::Decode { path: path.into(), source };
@@ -101,6 +118,10 @@ impl DepthImage {
         }
         if width < 2 || height < 2 {
             return Err(DepthImageError::TooSmall { path: path.into(), width, height });
+        }
+        // Checked before the pixel buffer is taken: a header of a few bytes can declare any size.
+        if u64::from(width) * u64::from(height) > MAX_DEPTH_PIXELS {
+            return Err(DepthImageError::TooLarge { path: path.into(), width, height, max: MAX_DEPTH_PIXELS });
         }
         let size = reader.output_buffer_size().ok_or_else(|| DepthImageError::Format {
             path: path.into(),

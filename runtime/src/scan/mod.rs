@@ -11,7 +11,7 @@ mod text_matrix;
 mod tum;
 mod up_estimate;
 
-pub use depth_image::{DepthEncoding, DepthImage, DepthImageError};
+pub use depth_image::{DepthEncoding, DepthImage, DepthImageError, MAX_DEPTH_PIXELS};
 pub use frame_selection::{DEFAULT_SELECTION_SEED, FrameSelection, FrameSelectionError};
 pub use scan::{Frame, Scan, ScanError, ScanOptions, SkippedFrame};
 pub use scan_layout::ScanLayout;

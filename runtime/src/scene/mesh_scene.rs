@@ -268,8 +268,11 @@ fn parse_ply(bytes: &[u8]) -> Result<Parsed, String> {
     };
     let pos = |n: &str| vprops.iter().position(|(_, p)| p == n).ok_or(format!("no vertex property {n}"));
     let (ix, iy, iz) = (pos("x")?, pos("y")?, pos("z")?);
-    let mut v = Vec::with_capacity(nv);
-    let mut f = Vec::with_capacity(nf);
+    // Counts come from the header: reserve no more than the data could hold (a vertex or face
+    // takes at least one byte).
+    let data = bytes.len() - end;
+    let mut v = Vec::with_capacity(nv.min(data));
+    let mut f = Vec::with_capacity(nf.min(data));
     if binary {
         let read = |b: &[u8], t: &str| -> Option<f64> {
             Some(match t {
@@ -299,7 +302,7 @@ fn parse_ply(bytes: &[u8]) -> Result<Parsed, String> {
         for _ in 0..nf {
             let c = read(bytes.get(at..at + cs).ok_or("truncated face data")?, &face_types.0).ok_or("bad count")? as usize;
             at += cs;
-            let mut idx = Vec::with_capacity(c);
+            let mut idx = Vec::with_capacity(c.min((bytes.len() - at.min(bytes.len())) / is.max(1)));
             for _ in 0..c {
                 idx.push(read(bytes.get(at..at + is).ok_or("truncated face data")?, &face_types.1).ok_or("bad index")? as u32);
                 at += is;

@@ -77,6 +77,10 @@ pub struct CompleteArgs {
     /// `occupancy_logit_threshold`; higher keeps less, 0 is probability 0.5).
     #[arg(long, allow_negative_numbers = true)]
     pub occupancy_threshold: Option<f32>,
+    /// Memory the buffers sized by the scene may take, e.g. `4G` or `512M` (default: half the
+    /// machine's memory). A scene that needs more ends with an error naming what was too big.
+    #[arg(long, value_name = "SIZE", value_parser = parse_budget)]
+    pub max_memory: Option<sgnn_runtime::MemoryBudget>,
     /// Add per-vertex glTF attributes `_CONFIDENCE` (occupancy probability) and `_OBSERVED`
     /// (1 = seen in the input, 0 = completed).
     #[arg(long)]
@@ -238,4 +242,8 @@ pub struct DemoArgs {
     /// With --model: the occupancy threshold on the logit (default: the bundle's).
     #[arg(long, requires = "model", allow_negative_numbers = true)]
     pub occupancy_threshold: Option<f32>,
+}
+
+fn parse_budget(text: &str) -> Result<sgnn_runtime::MemoryBudget, String> {
+    sgnn_runtime::MemoryBudget::parse(text)
 }

@@ -31,6 +31,9 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     if let Some(t) = a.occupancy_threshold {
         bundle.set_occupancy_threshold(t).context("--occupancy-threshold")?;
     }
+    if let Some(b) = a.max_memory {
+        bundle.budget = b;
+    }
     let seconds_load_model = t.elapsed().as_secs_f64();
     let m = &bundle.manifest;
     let t = Instant::now();
