@@ -104,7 +104,8 @@ fn a_ply_header_cannot_reserve_what_the_file_does_not_hold() {
              element face 1099511627776\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n"
         );
         std::fs::write(&p, header).expect("write");
-        let e = MeshScene::load(&p, false).err().expect("a PLY promising 2^40 vertices in a few bytes loads").to_string();
+        let Err(e) = MeshScene::load(&p, false) else { panic!("a PLY promising 2^40 vertices in a few bytes loads") };
+        let e = e.to_string();
         assert!(e.contains(name), "{e}");
     }
 }
