@@ -159,3 +159,51 @@ pub fn write_raw_png(path: &std::path::Path, width: u32, height: u32, values: &[
     let mut w = enc.write_header().expect("png header");
     w.write_image_data(&data).expect("png data");
 }
+
+#[test]
+fn stray_poses_are_skipped_and_counted() {
+    use sgnn_runtime::geometry::Vec3;
+    use sgnn_runtime::scan::split_stray_frames;
+    let dir = crate::support::Scratch::new("stray");
+    // Twelve frames of the demo orbit; frames 5..8 jump 300 m along x (a tracking jump that the
+    // trajectory then continues from), frame 10 jumps 40 m up.
+    let mut frames = demo_frames(12);
+    for (i, (_, pose)) in frames.iter_mut().enumerate() {
+        let shift = match i {
+            5..8 => Vec3 { x: 300.0, y: 0.0, z: 0.0 },
+            10 => Vec3 { x: 0.0, y: 0.0, z: 40.0 },
+            _ => continue,
+        };
+        pose.0.translation = pose.0.translation + shift;
+    }
+    let root = dir.path("scan");
+    write_fixture(&root, ScanLayout::Sgnn, &frames);
+    let scan = Scan::open(&root, &ScanOptions::default()).expect("open");
+    let names: Vec<&str> = scan.frames.iter().map(|f| f.name.as_str()).collect();
+    assert_eq!(names, ["000000", "000001", "000002", "000003", "000004", "000008", "000009", "000011"]);
+    let stray: Vec<(&str, bool)> = scan.skipped.iter().map(|s| (s.name.as_str(), s.is_stray())).collect();
+    assert_eq!(stray, [("000005", true), ("000006", true), ("000007", true), ("000010", true)]);
+    assert!(scan.skipped[0].reason.contains(" m from the rest of the scan"), "{}", scan.skipped[0].reason);
+    // Kept on request.
+    let all = Scan::open(&root, &ScanOptions { keep_stray: true, ..ScanOptions::default() }).expect("open");
+    assert_eq!((all.frames.len(), all.skipped.len()), (12, 0));
+    // The unshifted orbit has no stray frame; one frame alone is the scan.
+    let (kept, stray) = split_stray_frames(Scan::open(&root, &ScanOptions::default()).expect("open").frames);
+    assert_eq!((kept.len(), stray.len()), (8, 0));
+    assert_eq!(split_stray_frames(kept[..1].to_vec()).1.len(), 0);
+    // Through the real binary: fused without them, and the summary counts them.
+    let summary = dir.path("summary.json");
+    let out = dir.path("x.tsdf");
+    let o = crate::support::run_infer(&[
+        "fuse",
+        root.to_str().expect("utf-8"),
+        "-o",
+        out.to_str().expect("utf-8"),
+        "--summary-json",
+        summary.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", crate::support::stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary")).expect("json");
+    assert_eq!((j["frames_used"].as_u64(), j["frames_stray"].as_u64()), (Some(8), Some(4)), "{j}");
+    assert!(crate::support::stdout(&o).contains("4 stray"), "{}", crate::support::stdout(&o));
+}

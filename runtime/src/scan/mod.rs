@@ -7,6 +7,7 @@ mod frame_selection;
 mod scan;
 mod scan_layout;
 mod scan_writer;
+mod stray_frames;
 mod text_matrix;
 mod tum;
 mod up_estimate;
@@ -16,6 +17,7 @@ pub use frame_selection::{DEFAULT_SELECTION_SEED, FrameSelection, FrameSelection
 pub use scan::{Frame, Scan, ScanError, ScanOptions, SkippedFrame};
 pub use scan_layout::ScanLayout;
 pub use scan_writer::{ScanWriteError, ScanWriter};
+pub use stray_frames::{STRAY_LINK_M, split_stray_frames};
 pub use text_matrix::{read_camera_matrix, read_gravity, read_numbers};
 pub use tum::{FREIBURG_INTRINSICS, TUM_DEPTH_SCALE, TUM_MAX_TIME_DIFFERENCE, freiburg_camera};
 pub use up_estimate::{UP_ESTIMATE_FRAMES, UpEstimate, estimate_scan_up, estimate_up, up_from_cameras};

@@ -94,11 +94,20 @@ pub struct ScanOptions {
     pub depth_scale: Option<f64>,
     /// TUM: largest pose/depth timestamp difference, seconds.
     pub tum_max_time_difference: f64,
+    /// Keep frames whose camera is far from the main part of the scan
+    /// ([`split_stray_frames`](super::split_stray_frames)); by default they are skipped.
+    pub keep_stray: bool,
 }
 
 impl Default for ScanOptions {
     fn default() -> Self {
-        ScanOptions { layout: None, intrinsics: None, depth_scale: None, tum_max_time_difference: TUM_MAX_TIME_DIFFERENCE }
+        ScanOptions {
+            layout: None,
+            intrinsics: None,
+            depth_scale: None,
+            tum_max_time_difference: TUM_MAX_TIME_DIFFERENCE,
+            keep_stray: false,
+        }
     }
 }
 
@@ -135,7 +144,7 @@ pub struct Scan {
     pub encoding: DepthEncoding,
     /// Frames with valid poses, in capture order.
     pub frames: Vec<Frame>,
-    /// Frames skipped for invalid or missing poses.
+    /// Frames skipped for invalid or missing poses, or stray poses.
     pub skipped: Vec<SkippedFrame>,
 }
 
@@ -156,10 +165,17 @@ impl Scan {
             ScanLayout::SevenScenes => list_seven_scenes(root)?,
             ScanLayout::Tum => list_tum(root, options)?,
         };
-        let (frames, skipped) = listing.frames;
+        let (frames, mut skipped) = listing.frames;
         if frames.is_empty() && skipped.is_empty() {
             return Err(ScanError::NoFrames { path: root.into() });
         }
+        let frames = if options.keep_stray {
+            frames
+        } else {
+            let (kept, stray) = super::split_stray_frames(frames);
+            skipped.extend(stray);
+            kept
+        };
         let k = match options.intrinsics {
             Some(k) => (k, None, root.to_path_buf()),
             None => listing.intrinsics.ok_or_else(|| missing(root.join(listing.intrinsics_hint), "camera intrinsics"))?,

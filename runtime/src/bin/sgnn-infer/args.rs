@@ -101,6 +101,10 @@ pub struct CompleteArgs {
     /// Raw depth units per metre.
     #[arg(long)]
     pub depth_scale: Option<f64>,
+    /// Fuse frames whose camera lies far (more than 5 m) from every camera of the main part of
+    /// the scan; by default such stray poses (tracking jumps) are skipped and counted.
+    #[arg(long)]
+    pub keep_stray: bool,
     /// Vertex colours.
     #[arg(long, value_enum, default_value_t = ColorArg::None)]
     pub color: ColorArg,
@@ -159,6 +163,10 @@ pub struct FuseArgs {
     /// Raw depth units per metre (default: the layout's, 1000 or TUM's 5000).
     #[arg(long)]
     pub depth_scale: Option<f64>,
+    /// Fuse frames whose camera lies far (more than 5 m) from every camera of the main part of
+    /// the scan; by default such stray poses (tracking jumps) are skipped and counted.
+    #[arg(long)]
+    pub keep_stray: bool,
     /// Write a JSON summary here as well.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,

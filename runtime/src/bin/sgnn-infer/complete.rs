@@ -56,6 +56,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             layout: a.layout.map(layout),
             intrinsics: a.intrinsics.as_deref().map(parse_intrinsics).transpose()?,
             depth_scale: a.depth_scale,
+            keep_stray: a.keep_stray,
             ..ScanOptions::default()
         };
         let scan = Scan::open(&a.input, &options)?;
@@ -72,7 +73,9 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         let fine = if k > 1 { fused.pop().map(|(f, _)| f) } else { None };
         let (v, report) = fused.pop().context("fusion returned no volume")?;
         let sizes = if k > 1 { format!("{voxel_size} m and {} m", m.voxel_size_m) } else { format!("{} m", m.voxel_size_m) };
-        (v, fine, format!("{} ({} frames fused at {sizes})", a.input.display(), report.frames_used))
+        let stray = scan.skipped.iter().filter(|s| s.is_stray()).count();
+        let stray = if stray > 0 { format!("; {stray} stray frames skipped (--keep-stray fuses them)") } else { String::new() };
+        (v, fine, format!("{} ({} frames fused at {sizes}{stray})", a.input.display(), report.frames_used))
     } else {
         if a.up.is_some() {
             anyhow::bail!("--up applies to scan folders; {} was fused with its own up direction", a.input.display());

@@ -151,6 +151,7 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
         layout: a.layout.map(layout),
         intrinsics: a.intrinsics.as_deref().map(parse_intrinsics).transpose()?,
         depth_scale: a.depth_scale,
+        keep_stray: a.keep_stray,
         ..ScanOptions::default()
     };
     let scan = Scan::open(&a.scan, &options)?;
@@ -169,6 +170,7 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
         "frames": selection.to_string(),
         "frames_used": report.frames_used,
         "frames_skipped": report.frames_skipped,
+        "frames_stray": scan.skipped.iter().filter(|s| s.is_stray()).count(),
         "intrinsics": { "width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy },
         "depth_scale": scan.encoding.scale,
         "fusion": params,
@@ -180,13 +182,14 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
     let seconds = started.elapsed().as_secs_f64();
     let peak = peak_rss_bytes();
     let (mut rows, stats) = volume_summary(&volume);
+    let stray = scan.skipped.iter().filter(|s| s.is_stray()).count();
     let fps = report.frames_used as f64 / report.seconds_integrate.max(1e-9);
     let mut head = vec![
         ("scan", format!("{} ({} layout, {}×{})", scan.root.display(), scan.layout.name(), k.width, k.height)),
         (
             "frames",
             format!(
-                "{} used, {} skipped (invalid pose), {} not selected ({selection})",
+                "{} used, {} skipped ({stray} stray, the rest invalid poses), {} not selected ({selection})",
                 report.frames_used, report.frames_skipped, report.frames_unselected
             ),
         ),
@@ -211,6 +214,8 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
             "output": a.output.display().to_string(),
             "frames_used": report.frames_used,
             "frames_skipped": report.frames_skipped,
+        "frames_stray": scan.skipped.iter().filter(|s| s.is_stray()).count(),
+            "frames_stray": stray,
             "frames_unselected": report.frames_unselected,
             "voxel_size": params.voxel_size,
             "truncation_voxels": params.truncation_voxels,
