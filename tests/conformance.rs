@@ -167,6 +167,59 @@ fn damaged_bundles_are_rejected_with_the_file_named() {
         std::os::unix::fs::symlink(good.join("dense.onnx"), d.join("dense.onnx")).expect("symlink");
         expect_err(&d, "dense.onnx", "not a regular file");
     }
+    // Plans that load are plans that run: the compiler refuses inconsistent ones.
+    let plan_case = |tag: &str, edit: &dyn Fn(&mut Vec<serde_json::Value>), what: &str| {
+        let d = copy(tag);
+        let mut v: serde_json::Value = serde_json::from_str(&m).expect("manifest json");
+        edit(v["plan"].as_array_mut().expect("plan"));
+        std::fs::write(d.join("manifest.json"), serde_json::to_string(&v).expect("json")).expect("write");
+        expect_err(&d, "manifest.json", what);
+    };
+    let first = |plan: &mut Vec<serde_json::Value>, op: &str| plan.iter().position(|o| o["op"] == op).expect("op in plan");
+    plan_case(
+        "stride0",
+        &|p| {
+            let i = first(p, "to_dense");
+            p[i]["stride"] = 0.into();
+        },
+        "stride 0",
+    );
+    plan_case(
+        "emptycat",
+        &|p| {
+            let i = first(p, "concat");
+            p[i]["inputs"] = serde_json::json!([]);
+        },
+        "a concatenation of nothing",
+    );
+    plan_case(
+        "addsets",
+        &|p| {
+            // The last residual add (a coarse scale) reads the first convolution (stride 1).
+            let i = p.iter().rposition(|o| o["op"] == "add").expect("an add");
+            let j = first(p, "conv");
+            p[i]["b"] = p[j]["output"].clone();
+        },
+        "site sets",
+    );
+    plan_case(
+        "expand1",
+        &|p| {
+            let i = first(p, "surface_output");
+            let sdf = p[i]["sdf"].clone();
+            p.push(serde_json::json!({ "op": "expand", "input": sdf, "output": "r9999.expand" }));
+        },
+        "stride 1",
+    );
+    plan_case(
+        "input2",
+        &|p| {
+            let i = first(p, "input");
+            let o = p[i].clone();
+            p.insert(i + 1, o);
+        },
+        "a second input",
+    );
     // An absurd level count is refused before anything is sized by it.
     let d = copy("levels");
     let levels = m.lines().find(|l| l.trim_start().starts_with("\"levels\"")).expect("levels line").to_string();

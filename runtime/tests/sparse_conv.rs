@@ -412,11 +412,16 @@ fn batch_norm_folds_into_the_convolution_and_linear_heads() {
     let y2 = conv_forward(&x, &map, &folded, true).expect("fwd");
     let y64: Vec<f64> = y.iter().map(|&v| v as f64).collect();
     assert!(rel_err(&y2, &y64) < 1e-5);
-    let lin = Linear { c_in: ci, c_out: 2, w: random(&mut rng, ci * 2), b: random(&mut rng, 2) };
-    let out = lin.forward(&x);
+    let (lw, lb) = (random(&mut rng, ci * 2), random(&mut rng, 2));
+    let lin = Linear::new(ci, 2, lw.clone(), lb.clone()).expect("linear");
+    let out = lin.forward(&x).expect("linear forward");
+    // Sizes are checked: wrong weights, bias or input rows are errors, never out-of-bounds.
+    assert!(Linear::new(ci, 2, lw[1..].to_vec(), lb.clone()).is_err());
+    assert!(Linear::new(ci, 3, lw.clone(), lb.clone()).is_err());
+    assert!(lin.forward(&x[1..]).is_err());
     for r in 0..set.len() {
         for o in 0..2 {
-            let v: f64 = lin.b[o] as f64 + (0..ci).map(|i| x[r * ci + i] as f64 * lin.w[i * 2 + o] as f64).sum::<f64>();
+            let v: f64 = lb[o] as f64 + (0..ci).map(|i| x[r * ci + i] as f64 * lw[i * 2 + o] as f64).sum::<f64>();
             assert!((out[r * 2 + o] as f64 - v).abs() < 1e-5);
         }
     }

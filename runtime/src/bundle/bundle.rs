@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use super::{BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseStage, Manifest, PlanOp, Weights, fnv1a64_hex};
+use super::{BUNDLE_FORMAT, BUNDLE_VERSION, DenseStage, Manifest, Program, Weights, fnv1a64_hex};
 
 /// Why a bundle could not be loaded. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -42,13 +42,8 @@ pub struct Bundle {
     pub dense: DenseStage,
     /// Memory the buffers sized by a scene may take (default: half the machine's memory).
     pub budget: crate::MemoryBudget,
-}
-
-/// What a register holds, for plan validation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Slot {
-    Sparse(usize),
-    Dense(usize),
+    /// The plan, compiled and checked at load: what the executor runs.
+    pub(super) program: Program,
 }
 
 impl Bundle {
@@ -113,8 +108,8 @@ impl Bundle {
         let dpath = dir.join("dense.onnx");
         let dense =
             DenseStage::parse(get("dense.onnx")?).map_err(|e| invalid(&dpath, format!("not a loadable ONNX model: {e}")))?;
-        validate_plan(&manifest, &weights).map_err(|e| invalid(&mpath, format!("plan: {e}")))?;
-        Ok(Bundle { dir: dir.into(), manifest, weights, dense, budget: crate::MemoryBudget::default() })
+        let program = Program::compile(&manifest, &weights).map_err(|e| invalid(&mpath, format!("plan: {e}")))?;
+        Ok(Bundle { dir: dir.into(), manifest, weights, dense, budget: crate::MemoryBudget::default(), program })
     }
 }
 
@@ -155,130 +150,7 @@ fn read_regular(path: &Path, limit: u64, expect: Option<u64>) -> Result<Vec<u8>,
     Ok(bytes)
 }
 
-/// Follows the channel counts through the plan and checks every weight shape.
+/// Compiles the plan against the weights ([`Program::compile`]): the one check of a plan.
 pub fn validate_plan(m: &Manifest, w: &Weights) -> Result<(), String> {
-    let mut regs: HashMap<&str, Slot> = HashMap::new();
-    let (mut levels, mut surface) = (Vec::new(), false);
-    let shape = |name: &str| {
-        w.get(name).map(|(s, _)| s.to_vec()).ok_or_else(|| format!("tensor {name:?} is missing from sparse.safetensors"))
-    };
-    for (i, op) in m.plan.iter().enumerate() {
-        let at = |e: String| format!("op {i} ({op:?}): {e}");
-        let sparse = |r: &HashMap<&str, Slot>, name: &str| match r.get(name) {
-            Some(Slot::Sparse(c)) => Ok(*c),
-            Some(Slot::Dense(_)) => Err(format!("register {name:?} is dense, a sparse one is needed")),
-            None => Err(format!("register {name:?} is read before it is written")),
-        };
-        let dense = |r: &HashMap<&str, Slot>, name: &str| match r.get(name) {
-            Some(Slot::Dense(c)) => Ok(*c),
-            Some(Slot::Sparse(_)) => Err(format!("register {name:?} is sparse, a dense one is needed")),
-            None => Err(format!("register {name:?} is read before it is written")),
-        };
-        let (out, slot): (Vec<&str>, Vec<Slot>) = match op {
-            PlanOp::Stage { .. } => (vec![], vec![]),
-            PlanOp::Input { output } => (vec![output], vec![Slot::Sparse(1)]),
-            PlanOp::Conv { input, output, kind, weight, bias, .. } => {
-                let c = sparse(&regs, input).map_err(at)?;
-                let s = shape(weight).map_err(at)?;
-                let vol = if *kind == ConvKind::Down { 8 } else { 27 };
-                if s.len() != 3 || s[0] != vol || s[1] != c {
-                    return Err(at(format!("weight {weight:?} has shape {s:?}, expected [{vol}, {c}, c_out]")));
-                }
-                if let Some(b) = bias
-                    && shape(b).map_err(at)? != vec![s[2]]
-                {
-                    return Err(at(format!("bias {b:?} must have shape [{}]", s[2])));
-                }
-                (vec![output], vec![Slot::Sparse(s[2])])
-            }
-            PlanOp::Affine { input, output, scale, shift, .. } => {
-                let c = sparse(&regs, input).map_err(at)?;
-                for t in [scale, shift] {
-                    if shape(t).map_err(at)? != vec![c] {
-                        return Err(at(format!("{t:?} must have shape [{c}]")));
-                    }
-                }
-                (vec![output], vec![Slot::Sparse(c)])
-            }
-            PlanOp::Add { a, b, output } => {
-                let (ca, cb) = (sparse(&regs, a).map_err(at)?, sparse(&regs, b).map_err(at)?);
-                if ca != cb {
-                    return Err(at(format!("adding {ca} to {cb} channels")));
-                }
-                (vec![output], vec![Slot::Sparse(ca)])
-            }
-            PlanOp::Concat { inputs, output } => {
-                let c = inputs.iter().map(|r| sparse(&regs, r)).sum::<Result<usize, _>>().map_err(at)?;
-                (vec![output], vec![Slot::Sparse(c)])
-            }
-            PlanOp::Unpool { input, like, output } => {
-                sparse(&regs, like).map_err(at)?;
-                (vec![output], vec![Slot::Sparse(sparse(&regs, input).map_err(at)?)])
-            }
-            PlanOp::Expand { input, output } => (vec![output], vec![Slot::Sparse(sparse(&regs, input).map_err(at)?)]),
-            PlanOp::Linear { input, output, weight, bias } => {
-                let c = sparse(&regs, input).map_err(at)?;
-                let s = shape(weight).map_err(at)?;
-                if s.len() != 2 || s[0] != c || shape(bias).map_err(at)? != vec![s[1]] {
-                    return Err(at(format!("linear {weight:?} {s:?} / {bias:?} do not fit {c} input channels")));
-                }
-                (vec![output], vec![Slot::Sparse(s[1])])
-            }
-            PlanOp::ToDense { input, output, free_space, .. } => {
-                let extra = if *free_space { super::FREE_SPACE_CHANNELS } else { 0 };
-                (vec![output], vec![Slot::Dense(sparse(&regs, input).map_err(at)? + extra)])
-            }
-            PlanOp::Dense { input, outputs } => {
-                let c = dense(&regs, input).map_err(at)?;
-                if c != m.dense.input_channels {
-                    return Err(at(format!("the dense stage takes {} channels, got {c}", m.dense.input_channels)));
-                }
-                let [a, b, f] = outputs;
-                (vec![a, b, f], vec![Slot::Dense(1), Slot::Dense(1), Slot::Dense(m.dense.feature_channels)])
-            }
-            PlanOp::Sparsify { logits, inputs, output, .. } => {
-                if dense(&regs, logits).map_err(at)? != 1 {
-                    return Err(at("logits must have one channel".into()));
-                }
-                let c = inputs.iter().map(|r| dense(&regs, r)).sum::<Result<usize, _>>().map_err(at)?;
-                (vec![output], vec![Slot::Sparse(c)])
-            }
-            PlanOp::Prune { logits, input, output } => {
-                if sparse(&regs, logits).map_err(at)? != 1 {
-                    return Err(at("logits must have one channel".into()));
-                }
-                (vec![output], vec![Slot::Sparse(sparse(&regs, input).map_err(at)?)])
-            }
-            PlanOp::Skip { input, skip, output } => {
-                let c = sparse(&regs, input).map_err(at)? + sparse(&regs, skip).map_err(at)?;
-                (vec![output], vec![Slot::Sparse(c)])
-            }
-            PlanOp::LevelOutput { level, occ, sdf } => {
-                if sparse(&regs, occ).map_err(at)? != 1 || sparse(&regs, sdf).map_err(at)? != 1 {
-                    return Err(at("level outputs must have one channel".into()));
-                }
-                levels.push(*level);
-                (vec![], vec![])
-            }
-            PlanOp::SurfaceOutput { sdf } => {
-                if sparse(&regs, sdf).map_err(at)? != 1 {
-                    return Err(at("the surface output must have one channel".into()));
-                }
-                surface = true;
-                (vec![], vec![])
-            }
-        };
-        for (o, s) in out.into_iter().zip(slot) {
-            if regs.insert(o, s).is_some() {
-                return Err(format!("op {i}: register {o:?} is written twice"));
-            }
-        }
-    }
-    if levels != (1..m.levels).collect::<Vec<_>>() {
-        return Err(format!("level outputs {levels:?}, expected 1..{} in order", m.levels));
-    }
-    if !surface && levels.is_empty() {
-        return Err("the plan has no output".into());
-    }
-    Ok(())
+    Program::compile(m, w).map(|_| ())
 }

@@ -11,11 +11,12 @@
 //! network's size multiple, so every level sees the same sites as in an unchunked run, and away
 //! from core borders (farther than the sparse receptive field) the output is the unchunked one.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use super::executor::Reg;
-use super::{Bundle, CompleteError, Completion, ExecuteError, LevelResult, PlanOp, PlanResult, SceneInput, predicted_volume};
+use super::program::{RegId, Step};
+use super::{Bundle, CompleteError, Completion, ExecuteError, LevelResult, PlanResult, SceneInput, predicted_volume};
 use crate::fusion::TsdfVolume;
 use crate::sparse::{Coord, CoordSet, KernelMapCache};
 
@@ -55,37 +56,40 @@ impl Bundle {
         let SceneInput { sites, tsdf, dims, free_space, .. } = scene;
         let multiple = self.size_multiple();
         let (margin, core) = chunk_layout(chunk, multiple).map_err(ExecuteError::Input)?;
-        let plan = &self.manifest.plan;
+        let program = &self.program;
         // Chunk from the last refinement level on (the finest two resolutions, where the
         // candidate sets — and memory — are largest); everything before runs on the whole scene.
         let last = format!("level{}", self.manifest.levels - 1);
-        let split = plan
+        let split = program
+            .steps
             .iter()
-            .position(|op| matches!(op, PlanOp::Stage { name } if *name == last))
+            .position(|s| matches!(s, Step::Stage(name) if *name == last))
             .ok_or_else(|| ExecuteError::Input(format!("the plan has no stage {last:?} to chunk from")))?;
-        let seeds = match plan[split..].iter().find_map(|op| match op {
-            PlanOp::Conv { input, .. } => Some(input.clone()),
-            _ => None,
-        }) {
-            Some(s) => s,
-            None => return Err(ExecuteError::Input("no convolution after the chunk split".into())),
-        };
+        let seeds = program.steps[split..]
+            .iter()
+            .find_map(|s| match s {
+                Step::Conv { input, .. } => Some(*input),
+                _ => None,
+            })
+            .ok_or_else(|| ExecuteError::Input("no convolution after the chunk split".into()))?;
         let maps = KernelMapCache::new();
-        let mut regs: HashMap<&str, Reg> = HashMap::new();
+        let mut regs: Vec<Option<Reg>> = (0..program.registers()).map(|_| None).collect();
         let mut out = PlanResult::default();
         self.check_input(&sites, &tsdf, &free_space, dims)?;
         let mut input = Some((sites, tsdf));
-        let stopped = self.run_ops(&plan[..split], 0, &mut regs, &mut input, &free_space, dims, &mut out, &maps)?;
+        let stopped = self.run_steps(0..split, &mut regs, &mut input, &free_space, dims, &mut out, &maps)?;
         out.kernel_maps = maps.stats();
         if stopped {
             return Ok(out);
         }
         drop(maps);
-        let shared: Vec<(&str, Arc<CoordSet>, usize, Vec<f32>)> = regs
+        // What the chunked steps read from before the split: the registers still alive.
+        let shared: Vec<(RegId, Arc<CoordSet>, usize, Vec<f32>)> = regs
             .into_iter()
-            .filter_map(|(name, r)| match r {
-                Reg::Sparse { set, c, data } => Some((name, set, c, data)),
-                Reg::Dense { .. } => None,
+            .enumerate()
+            .filter_map(|(r, reg)| match reg {
+                Some(Reg::Sparse { set, c, data }) => Some((r, set, c, data)),
+                _ => None,
             })
             .collect();
         let mut levels: BTreeMap<usize, (u32, Merged)> = BTreeMap::new();
@@ -96,25 +100,25 @@ impl Bundle {
                 for ck in 0..cores[2] as i32 {
                     let core_lo = [ci, cj, ck].map(|k| k * core as i32);
                     let origin = core_lo.map(|v| v - margin as i32);
-                    // Crop every sparse register to the chunk.
-                    let mut chunk_regs: HashMap<&str, Reg> = HashMap::new();
-                    for (name, set, c, data) in &shared {
+                    // Crop every shared register to the chunk.
+                    let mut chunk_regs: Vec<Option<Reg>> = (0..program.registers()).map(|_| None).collect();
+                    for (r, set, c, data) in &shared {
                         let s = set.stride() as i32;
                         let o = origin.map(|v| v / s);
                         let lim = (chunk as i32) / s;
                         let mut coords = Vec::new();
                         let mut rows = Vec::new();
-                        for (r, p) in set.coords().iter().enumerate() {
+                        for (row, p) in set.coords().iter().enumerate() {
                             let l = [p.x - o[0], p.y - o[1], p.z - o[2]];
                             if l.iter().all(|&v| v >= 0 && v < lim) {
                                 coords.push(Coord::new(0, l[0], l[1], l[2]));
-                                rows.extend_from_slice(&data[r * c..(r + 1) * c]);
+                                rows.extend_from_slice(&data[row * c..(row + 1) * c]);
                             }
                         }
                         let cropped = CoordSet::new(coords, set.stride())?;
-                        chunk_regs.insert(name, Reg::Sparse { set: Arc::new(cropped), c: *c, data: rows });
+                        chunk_regs[*r] = Some(Reg::Sparse { set: Arc::new(cropped), c: *c, data: rows });
                     }
-                    let empty = match chunk_regs.get(seeds.as_str()) {
+                    let empty = match &chunk_regs[seeds] {
                         Some(Reg::Sparse { set, .. }) => set.is_empty(),
                         _ => true,
                     };
@@ -123,16 +127,8 @@ impl Bundle {
                     }
                     let chunk_maps = KernelMapCache::new();
                     let mut r = PlanResult::default();
-                    self.run_ops(
-                        &plan[split..],
-                        split,
-                        &mut chunk_regs,
-                        &mut None,
-                        &free_space,
-                        [chunk; 3],
-                        &mut r,
-                        &chunk_maps,
-                    )?;
+                    let steps = split..program.steps.len();
+                    self.run_steps(steps, &mut chunk_regs, &mut None, &free_space, [chunk; 3], &mut r, &chunk_maps)?;
                     let st = chunk_maps.stats();
                     out.kernel_maps.builds += st.builds;
                     out.kernel_maps.hits += st.hits;
@@ -176,7 +172,7 @@ impl Bundle {
         for (level, (stride, mg)) in levels {
             out.levels.push(LevelResult { level, set: to_set(mg.coords, stride)?, occ: mg.occ, sdf: mg.sdf });
         }
-        if plan.iter().any(|op| matches!(op, PlanOp::SurfaceOutput { .. })) {
+        if program.steps.iter().any(|s| matches!(s, Step::SurfaceOutput { .. })) {
             out.surface = Some((to_set(surface.coords, 1)?, surface.sdf));
         }
         Ok(out)

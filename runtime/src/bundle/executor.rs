@@ -1,14 +1,12 @@
 //! Executes a bundle's layer plan on one scene (batch 1) with the runtime's sparse kernels and
 //! the dense stage through tract.
 
-use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Instant;
 
+use super::program::{Program, RegId, Step};
 use super::{Bundle, ConvKind, FREE_SPACE_CHANNELS, FreeSpaceGrid, PlanOp, SceneInput};
-use crate::sparse::{
-    CacheStats, ConvWeights, Coord, CoordError, CoordSet, KernelMapCache, Linear, RowMap, concat_skip, conv_forward, gather_rows,
-};
+use crate::sparse::{CacheStats, Coord, CoordError, CoordSet, KernelMapCache, RowMap, concat_skip, conv_forward, gather_rows};
 
 /// The rows to keep: `logit > threshold`, at most `max` (highest logits first, ties by row; 0 =
 /// no limit), returned in row order. The one pruning rule of training (threshold 0, SG-NN's
@@ -93,10 +91,10 @@ impl Bundle {
         let SceneInput { sites, tsdf, dims, free_space, .. } = scene;
         self.check_input(&sites, &tsdf, &free_space, dims)?;
         let maps = KernelMapCache::new();
-        let mut regs: HashMap<&str, Reg> = HashMap::new();
+        let mut regs: Vec<Option<Reg>> = (0..self.program.registers()).map(|_| None).collect();
         let mut out = PlanResult::default();
         let mut input = Some((sites, tsdf));
-        self.run_ops(&self.manifest.plan, 0, &mut regs, &mut input, &free_space, dims, &mut out, &maps)?;
+        self.run_steps(0..self.program.steps.len(), &mut regs, &mut input, &free_space, dims, &mut out, &maps)?;
         out.kernel_maps = maps.stats();
         Ok(out)
     }
@@ -141,14 +139,14 @@ impl Bundle {
         1 << (self.manifest.levels - 1)
     }
 
-    /// Runs `ops` (plan indices from `offset`) over `regs`; returns true if the hierarchy stopped
-    /// early because a level kept no site.
+    /// Runs the program's steps `range` over `regs` (one slot per register); returns true if the
+    /// hierarchy stopped early because a level kept no site. Registers are freed after their
+    /// last reader, and a step that is the last reader of its input works on it in place.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn run_ops<'a>(
-        &'a self,
-        ops: &'a [PlanOp],
-        offset: usize,
-        regs: &mut HashMap<&'a str, Reg>,
+    pub(super) fn run_steps(
+        &self,
+        range: std::ops::Range<usize>,
+        regs: &mut [Option<Reg>],
         input: &mut Option<(Vec<Coord>, Vec<f32>)>,
         free_space: &FreeSpaceGrid,
         dims: [usize; 3],
@@ -156,41 +154,44 @@ impl Bundle {
         maps: &KernelMapCache,
     ) -> Result<bool, ExecuteError> {
         let m = &self.manifest;
+        let p = &self.program;
         let mut stage: Option<(String, Instant)> = None;
         let close = |stage: &mut Option<(String, Instant)>, out: &mut PlanResult| {
             if let Some((name, t)) = stage.take() {
                 out.stages.push((name, t.elapsed().as_secs_f64()));
             }
         };
-        for (i, op) in ops.iter().enumerate().map(|(i, op)| (i + offset, op)) {
+        for i in range {
             let err = |what: String| ExecuteError::Plan { op: i, what };
-            let sparse = |regs: &HashMap<&str, Reg>, name: &str| match regs.get(name) {
-                Some(Reg::Sparse { set, c, data }) => Ok((set.clone(), *c, data.clone())),
-                _ => Err(err(format!("{name:?} is not a sparse register"))),
+            let missing = |r: RegId| missing_register(p, i, r);
+            // The input's data, moved out if this step is its last reader, else copied.
+            let take = |regs: &mut [Option<Reg>],
+                        r: RegId,
+                        read_again: bool|
+             -> Result<(Arc<CoordSet>, usize, Vec<f32>), ExecuteError> {
+                let last = p.last_use(r) == i && !read_again;
+                match regs.get_mut(r) {
+                    Some(slot @ Some(Reg::Sparse { .. })) if last => match slot.take() {
+                        Some(Reg::Sparse { set, c, data }) => Ok((set, c, data)),
+                        _ => Err(missing(r)),
+                    },
+                    Some(Some(Reg::Sparse { set, c, data })) => Ok((set.clone(), *c, data.clone())),
+                    _ => Err(missing(r)),
+                }
             };
-            let tensor =
-                |name: &str| self.weights.get(name).map(|(_, d)| d.to_vec()).ok_or_else(|| err(format!("no tensor {name:?}")));
-            let (name, reg) = match op {
-                PlanOp::Stage { name } => {
+            let (target, reg) = match &p.steps[i] {
+                Step::Stage(name) => {
                     close(&mut stage, out);
                     stage = Some((name.clone(), Instant::now()));
                     continue;
                 }
-                PlanOp::Input { output } => {
-                    let (s, v) = input.take().ok_or_else(|| err("a second input".into()))?;
+                Step::Input { out: o } => {
+                    let (s, v) = input.take().ok_or_else(|| err("the input was already used".into()))?;
                     let set = Arc::new(CoordSet::new(s, 1)?);
-                    (output, Reg::Sparse { set, c: 1, data: v })
+                    (*o, Reg::Sparse { set, c: 1, data: v })
                 }
-                PlanOp::Conv { input, output, kind, weight, bias, relu } => {
-                    let (set, c, x) = sparse(regs, input)?;
-                    let (shape, w) = self.weights.get(weight).ok_or_else(|| err(format!("no tensor {weight:?}")))?;
-                    let cw = ConvWeights {
-                        volume: shape[0],
-                        c_in: shape[1],
-                        c_out: shape[2],
-                        w: w.to_vec(),
-                        bias: bias.as_deref().map(tensor).transpose()?,
-                    };
+                Step::Conv { input: r, out: o, kind, weights, relu } => {
+                    let (set, _, x) = sparse_register(p, i, regs, *r)?;
                     let out_set = match kind {
                         ConvKind::Submanifold => set.clone(),
                         ConvKind::Down => Arc::new(set.downsample()),
@@ -203,33 +204,34 @@ impl Bundle {
                             ConvKind::Down => maps.down(&set, &out_set),
                         }
                         .ok_or_else(|| err("no kernel map".into()))?;
-                        debug_assert_eq!(x.len(), set.len() * c);
-                        conv_forward(&x, &map, &cw, *relu).map_err(|e| err(e.to_string()))?
+                        conv_forward(x, &map, weights, *relu).map_err(|e| err(e.to_string()))?
                     };
-                    (output, Reg::Sparse { set: out_set, c: cw.c_out, data: y })
+                    (*o, Reg::Sparse { set: out_set, c: weights.c_out, data: y })
                 }
-                PlanOp::Affine { input, output, scale, shift, relu } => {
-                    let (set, c, mut x) = sparse(regs, input)?;
-                    let (s, t) = (tensor(scale)?, tensor(shift)?);
+                Step::Affine { input: r, out: o, scale, shift, relu } => {
+                    let (set, c, mut x) = take(regs, *r, false)?;
                     for row in x.chunks_exact_mut(c.max(1)) {
-                        for ((v, a), b) in row.iter_mut().zip(&s).zip(&t) {
+                        for ((v, a), b) in row.iter_mut().zip(scale).zip(shift) {
                             *v = *v * a + b;
                             if *relu {
                                 *v = v.max(0.0);
                             }
                         }
                     }
-                    (output, Reg::Sparse { set, c, data: x })
+                    (*o, Reg::Sparse { set, c, data: x })
                 }
-                PlanOp::Add { a, b, output } => {
-                    let (set, c, mut x) = sparse(regs, a)?;
-                    let (_, _, y) = sparse(regs, b)?;
-                    x.iter_mut().zip(&y).for_each(|(p, q)| *p += q);
-                    (output, Reg::Sparse { set, c, data: x })
+                Step::Add { a, b, out: o } => {
+                    let (set, c, mut x) = take(regs, *a, a == b)?;
+                    let (_, _, y) = sparse_register(p, i, regs, *b)?;
+                    if x.len() != y.len() {
+                        return Err(err(format!("adding {} values to {}", y.len(), x.len())));
+                    }
+                    x.iter_mut().zip(y).for_each(|(p, q)| *p += q);
+                    (*o, Reg::Sparse { set, c, data: x })
                 }
-                PlanOp::Concat { inputs, output } => {
-                    let parts: Vec<(Arc<CoordSet>, usize, Vec<f32>)> =
-                        inputs.iter().map(|r| sparse(regs, r)).collect::<Result<_, _>>()?;
+                Step::Concat { inputs, out: o } => {
+                    let parts: Vec<(Arc<CoordSet>, usize, &[f32])> =
+                        inputs.iter().map(|&r| sparse_register(p, i, regs, r)).collect::<Result<_, _>>()?;
                     let set = parts[0].0.clone();
                     let c: usize = parts.iter().map(|p| p.1).sum();
                     let mut data = Vec::with_capacity(set.len() * c);
@@ -238,16 +240,16 @@ impl Bundle {
                             data.extend_from_slice(&d[r * pc..(r + 1) * pc]);
                         }
                     }
-                    (output, Reg::Sparse { set, c, data })
+                    (*o, Reg::Sparse { set, c, data })
                 }
-                PlanOp::Unpool { input, like, output } => {
-                    let (coarse, c, x) = sparse(regs, input)?;
-                    let (fine, _, _) = sparse(regs, like)?;
+                Step::Unpool { input: r, like, out: o } => {
+                    let (coarse, c, x) = sparse_register(p, i, regs, *r)?;
+                    let (fine, _, _) = sparse_register(p, i, regs, *like)?;
                     let map = RowMap::parents(&fine, &coarse).ok_or_else(|| err("a fine site has no parent".into()))?;
-                    (output, Reg::Sparse { set: fine, c, data: gather_rows(&x, c, &map) })
+                    (*o, Reg::Sparse { set: fine, c, data: gather_rows(x, c, &map) })
                 }
-                PlanOp::Expand { input, output } => {
-                    let (set, c, x) = sparse(regs, input)?;
+                Step::Expand { input: r, out: o } => {
+                    let (set, c, x) = sparse_register(p, i, regs, *r)?;
                     // Children's coordinates (16 B) and features (4 B per channel), eight each.
                     let bytes = crate::MemoryBudget::bytes_of(set.len() as u64 * 8, 16 + 4 * c as u64);
                     self.budget.check(
@@ -256,24 +258,23 @@ impl Bundle {
                         "complete the scene in chunks (--chunk 128), raise --occupancy-threshold, or raise --max-memory",
                     )?;
                     let children = Arc::new(set.children()?);
-                    (output, Reg::Sparse { set: children, c, data: gather_rows(&x, c, &RowMap::expansion(set.len())) })
+                    (*o, Reg::Sparse { set: children, c, data: gather_rows(x, c, &RowMap::expansion(set.len())) })
                 }
-                PlanOp::Linear { input, output, weight, bias } => {
-                    let (set, _, x) = sparse(regs, input)?;
-                    let (shape, w) = self.weights.get(weight).ok_or_else(|| err(format!("no tensor {weight:?}")))?;
-                    let lin = Linear { c_in: shape[0], c_out: shape[1], w: w.to_vec(), b: tensor(bias)? };
-                    (output, Reg::Sparse { set, c: lin.c_out, data: lin.forward(&x) })
+                Step::Linear { input: r, out: o, linear } => {
+                    let (set, _, x) = sparse_register(p, i, regs, *r)?;
+                    let y = linear.forward(x).map_err(|e| err(e.to_string()))?;
+                    (*o, Reg::Sparse { set, c: linear.c_out(), data: y })
                 }
-                PlanOp::ToDense { input, output, stride, free_space: with_free_space } => {
-                    let (set, c, x) = sparse(regs, input)?;
+                Step::ToDense { input: r, out: o, stride, free_space: with_free_space } => {
+                    let (set, c, x) = sparse_register(p, i, regs, *r)?;
                     let d = dims.map(|n| n / *stride as usize);
                     let cells = d[0] * d[1] * d[2];
                     let extra = if *with_free_space { FREE_SPACE_CHANNELS } else { 0 };
                     let mut data = vec![0.0f32; (c + extra) * cells];
-                    for (r, s) in set.coords().iter().enumerate() {
+                    for (row, s) in set.coords().iter().enumerate() {
                         let cell = local_cell(*s, d).ok_or_else(|| err(format!("site {s:?} outside the dense grid {d:?}")))?;
                         for ch in 0..c {
-                            data[ch * cells + cell] = x[r * c + ch];
+                            data[ch * cells + cell] = x[row * c + ch];
                         }
                     }
                     if extra > 0 {
@@ -283,38 +284,38 @@ impl Bundle {
                         data[c * cells..].copy_from_slice(&free_space.data);
                     }
                     out.dense_dims = d;
-                    (output, Reg::Dense { c: c + extra, data })
+                    (*o, Reg::Dense { c: c + extra, data })
                 }
-                PlanOp::Dense { input, outputs } => {
-                    let (c, data) = match regs.get(input.as_str()) {
-                        Some(Reg::Dense { c, data }) => (*c, data.clone()),
-                        _ => return Err(err(format!("{input:?} is not a dense register"))),
-                    };
+                Step::Dense { input: r, outs } => {
+                    let (c, data) = dense_register(p, i, regs, *r)?;
                     let d = out.dense_dims;
-                    let res = self.dense.run([1, c, d[0], d[1], d[2]], data).map_err(ExecuteError::Dense)?;
+                    let res = self.dense.run([1, c, d[0], d[1], d[2]], data.to_vec()).map_err(ExecuteError::Dense)?;
                     if res.len() != 3 {
                         return Err(ExecuteError::Dense(format!("{} outputs, expected 3", res.len())));
                     }
-                    let mut it = res.into_iter();
-                    for (name, (shape, data)) in outputs.iter().zip(it.by_ref()) {
-                        regs.insert(name, Reg::Dense { c: shape.get(1).copied().unwrap_or(1), data });
+                    for (k, (shape, data)) in res.into_iter().enumerate() {
+                        let want = [1, p.dense_outputs[k], d[0], d[1], d[2]];
+                        if shape != want || data.len() != want.iter().product::<usize>() {
+                            return Err(ExecuteError::Dense(format!(
+                                "output {:?} has shape {shape:?}, the manifest needs {want:?}",
+                                m.dense.outputs[k]
+                            )));
+                        }
+                        match k {
+                            0 => out.dense_occ = data.clone(),
+                            1 => out.dense_sdf = data.clone(),
+                            _ => {}
+                        }
+                        regs[outs[k]] = Some(Reg::Dense { c: want[1], data });
                     }
-                    if let (Some(Reg::Dense { data: o, .. }), Some(Reg::Dense { data: s, .. })) =
-                        (regs.get(outputs[0].as_str()), regs.get(outputs[1].as_str()))
-                    {
-                        out.dense_occ = o.clone();
-                        out.dense_sdf = s.clone();
-                    }
+                    self.free_after(i, regs);
                     continue;
                 }
-                PlanOp::Sparsify { logits, inputs, output, stride } => {
+                Step::Sparsify { logits, inputs, out: o, stride } => {
                     let d = out.dense_dims;
                     let cells = d[0] * d[1] * d[2];
-                    let occ = match regs.get(logits.as_str()) {
-                        Some(Reg::Dense { data, .. }) => data.clone(),
-                        _ => return Err(err(format!("{logits:?} is not a dense register"))),
-                    };
-                    let kept = keep_rows(&occ, m.occupancy_logit_threshold, m.max_sites);
+                    let (_, occ) = dense_register(p, i, regs, *logits)?;
+                    let kept = keep_rows(occ, m.occupancy_logit_threshold, m.max_sites);
                     let sites: Vec<Coord> = kept
                         .iter()
                         .map(|&cell| {
@@ -322,13 +323,8 @@ impl Bundle {
                             Coord::new(0, (c / (d[1] * d[2])) as i32, ((c / d[2]) % d[1]) as i32, (c % d[2]) as i32)
                         })
                         .collect();
-                    let mut parts = Vec::new();
-                    for r in inputs {
-                        match regs.get(r.as_str()) {
-                            Some(Reg::Dense { c, data }) => parts.push((*c, data)),
-                            _ => return Err(err(format!("{r:?} is not a dense register"))),
-                        }
-                    }
+                    let parts: Vec<(usize, &[f32])> =
+                        inputs.iter().map(|&r| dense_register(p, i, regs, r)).collect::<Result<_, _>>()?;
                     let c: usize = parts.iter().map(|p| p.0).sum();
                     let mut data = Vec::with_capacity(kept.len() * c);
                     for &cell in &kept {
@@ -338,58 +334,94 @@ impl Bundle {
                     }
                     let set = Arc::new(CoordSet::new(sites, *stride)?);
                     let empty = set.is_empty();
-                    regs.insert(output, Reg::Sparse { set, c, data });
+                    regs[*o] = Some(Reg::Sparse { set, c, data });
+                    self.free_after(i, regs);
                     if empty {
                         close(&mut stage, out);
                         return Ok(true);
                     }
                     continue;
                 }
-                PlanOp::Prune { logits, input, output } => {
-                    let (_, _, l) = sparse(regs, logits)?;
-                    let (set, c, x) = sparse(regs, input)?;
-                    let kept = keep_rows(&l, m.occupancy_logit_threshold, m.max_sites);
+                Step::Prune { logits, input: r, out: o } => {
+                    let (_, _, l) = sparse_register(p, i, regs, *logits)?;
+                    let kept = keep_rows(l, m.occupancy_logit_threshold, m.max_sites);
+                    let (set, c, x) = sparse_register(p, i, regs, *r)?;
                     let mut data = Vec::with_capacity(kept.len() * c);
-                    for &r in &kept {
-                        data.extend_from_slice(&x[r as usize * c..(r as usize + 1) * c]);
+                    for &row in &kept {
+                        data.extend_from_slice(&x[row as usize * c..(row as usize + 1) * c]);
                     }
                     let set = Arc::new(set.select(&kept));
                     let empty = set.is_empty();
-                    regs.insert(output, Reg::Sparse { set, c, data });
+                    regs[*o] = Some(Reg::Sparse { set, c, data });
+                    self.free_after(i, regs);
                     if empty {
                         close(&mut stage, out);
                         return Ok(true);
                     }
                     continue;
                 }
-                PlanOp::Skip { input, skip, output } => {
-                    let (set, c, x) = sparse(regs, input)?;
-                    let (sset, sc, s) = sparse(regs, skip)?;
+                Step::Skip { input: r, skip, out: o } => {
+                    let (set, c, x) = sparse_register(p, i, regs, *r)?;
+                    let (sset, sc, s) = sparse_register(p, i, regs, *skip)?;
                     let map = RowMap::matching(&set, &sset);
-                    (output, Reg::Sparse { set, c: c + sc, data: concat_skip(&x, c, &s, sc, &map) })
+                    (*o, Reg::Sparse { set, c: c + sc, data: concat_skip(x, c, s, sc, &map) })
                 }
-                PlanOp::LevelOutput { level, occ, sdf } => {
-                    let (set, _, o) = sparse(regs, occ)?;
-                    let (_, _, s) = sparse(regs, sdf)?;
-                    out.levels.push(LevelResult { level: *level, set, occ: o, sdf: s });
+                Step::LevelOutput { level, occ, sdf } => {
+                    let (set, _, o) = sparse_register(p, i, regs, *occ)?;
+                    let (_, _, s) = sparse_register(p, i, regs, *sdf)?;
+                    out.levels.push(LevelResult { level: *level, set, occ: o.to_vec(), sdf: s.to_vec() });
+                    self.free_after(i, regs);
                     continue;
                 }
-                PlanOp::SurfaceOutput { sdf } => {
-                    let (set, _, s) = sparse(regs, sdf)?;
-                    out.surface = Some((set, s));
+                Step::SurfaceOutput { sdf } => {
+                    let (set, _, s) = sparse_register(p, i, regs, *sdf)?;
+                    out.surface = Some((set, s.to_vec()));
+                    self.free_after(i, regs);
                     continue;
                 }
             };
-            regs.insert(name, reg);
+            regs[target] = Some(reg);
+            self.free_after(i, regs);
         }
         close(&mut stage, out);
         Ok(false)
+    }
+
+    /// Drops the registers whose last reader is step `i`.
+    fn free_after(&self, i: usize, regs: &mut [Option<Reg>]) {
+        for &r in &self.program.frees[i] {
+            regs[r] = None;
+        }
     }
 
     /// Every grid size must be a multiple of this: the dense stage's multiple at the coarsest
     /// scale, times `2^(levels−1)`.
     pub fn size_multiple(&self) -> usize {
         self.manifest.dense.size_multiple << (self.manifest.levels - 1)
+    }
+}
+
+fn missing_register(p: &Program, step: usize, r: RegId) -> ExecuteError {
+    let name = p.names.get(r).map_or("?", String::as_str);
+    ExecuteError::Plan { op: step, what: format!("register {name:?} holds nothing here") }
+}
+
+fn sparse_register<'r>(
+    p: &Program,
+    step: usize,
+    regs: &'r [Option<Reg>],
+    r: RegId,
+) -> Result<(Arc<CoordSet>, usize, &'r [f32]), ExecuteError> {
+    match regs.get(r).and_then(Option::as_ref) {
+        Some(Reg::Sparse { set, c, data }) => Ok((set.clone(), *c, data.as_slice())),
+        _ => Err(missing_register(p, step, r)),
+    }
+}
+
+fn dense_register<'r>(p: &Program, step: usize, regs: &'r [Option<Reg>], r: RegId) -> Result<(usize, &'r [f32]), ExecuteError> {
+    match regs.get(r).and_then(Option::as_ref) {
+        Some(Reg::Dense { c, data }) => Ok((*c, data.as_slice())),
+        _ => Err(missing_register(p, step, r)),
     }
 }
 

@@ -12,6 +12,7 @@ mod executor;
 mod free_space;
 mod golden;
 mod manifest;
+mod program;
 mod weights;
 
 pub use blend::{BlendError, BlendStats, annotate_blended, blend_completion, voxel_ratio};
@@ -26,4 +27,5 @@ pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};
 pub use free_space::{FREE_SPACE_CHANNELS, FreeSpaceGrid};
 pub use golden::{Golden, GoldenLevel};
 pub use manifest::{BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, Manifest, PlanOp, fnv1a64_hex};
+pub use program::Program;
 pub use weights::Weights;

@@ -86,7 +86,8 @@ impl ConvWeights {
 /// `c (m×n) = a (m×k) · b (k×n) + beta · c`, all row-major and contiguous.
 #[inline]
 fn gemm(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], beta: f32, c: &mut [f32]) {
-    debug_assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n);
+    // Checked in release builds too: the GEMM below reads and writes through raw pointers.
+    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n, "gemm: operands smaller than {m}×{k}·{k}×{n}");
     // SAFETY: the slices hold at least m×k, k×n and m×n elements with the given row-major strides.
     unsafe {
         matrixmultiply::sgemm(

@@ -24,6 +24,6 @@ pub use coord::{BATCH_BITS, COORD_MAX, COORD_MIN, Coord, CoordError, MAX_BATCH, 
 pub use coord_set::CoordSet;
 pub use dense_grid::{DenseGrid, DenseGridError};
 pub use kernel_map::{KernelMap, MapKind, NONE};
-pub use linear::Linear;
+pub use linear::{Linear, LinearError};
 pub use map_cache::{CacheStats, KernelMapCache, MapKey};
 pub use rows::{RowMap, concat_skip, concat_skip_backward, gather_rows, scatter_add_rows};
