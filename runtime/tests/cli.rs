@@ -186,18 +186,6 @@ fn bad_tsdf_and_outputs_fail_cleanly() {
     assert_eq!(std::fs::read(&keep).expect("keep"), b"previous");
 }
 
-/// CRC-32 (ISO-HDLC), as PNG chunks use it.
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = 0xFFFF_FFFFu32;
-    for &b in bytes {
-        c ^= u32::from(b);
-        for _ in 0..8 {
-            c = if c & 1 == 1 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
-        }
-    }
-    !c
-}
-
 #[test]
 fn crafted_inputs_fail_before_taking_memory() {
     let dir = Scratch::new("cli-crafted");
@@ -210,7 +198,7 @@ fn crafted_inputs_fail_before_taking_memory() {
     assert_eq!(&bytes[12..16], b"IHDR");
     bytes[16..20].copy_from_slice(&60000u32.to_be_bytes());
     bytes[20..24].copy_from_slice(&60000u32.to_be_bytes());
-    let crc = crc32(&bytes[12..29]);
+    let crc = crate::support::crc32(&bytes[12..29]);
     bytes[29..33].copy_from_slice(&crc.to_be_bytes());
     std::fs::write(&png, &bytes).expect("write");
     fuse_fails(&dir, &scan, &[], &["000001.png", "60000×60000", "pixels a depth frame may have"]);

@@ -132,3 +132,28 @@ pub fn fuse_scene(scene: &AnalyticScene, poses: &[CameraToWorld], params: Fusion
     }
     integrator.into_volume()
 }
+
+/// CRC-32 (ISO-HDLC), as PNG chunks use it.
+pub fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 == 1 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}
+
+/// Rewrites the CRC of every whole chunk of a PNG (after the 8-byte signature), so that a
+/// mutated file reaches the decoder's parsing instead of failing its checksum.
+pub fn fix_png_crcs(v: &mut [u8]) {
+    let mut at = 8;
+    while at + 12 <= v.len() {
+        let len = u32::from_be_bytes([v[at], v[at + 1], v[at + 2], v[at + 3]]) as usize;
+        let Some(end) = (at + 8).checked_add(len).filter(|&e| e + 4 <= v.len()) else { return };
+        let crc = crc32(&v[at + 4..end]);
+        v[end..end + 4].copy_from_slice(&crc.to_be_bytes());
+        at = end + 4;
+    }
+}

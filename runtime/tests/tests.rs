@@ -11,6 +11,7 @@ mod blend;
 mod cli;
 mod free_space;
 mod fusion_analytic;
+mod fuzz;
 mod gltf_output;
 mod golden_bundle;
 mod ground_truth;

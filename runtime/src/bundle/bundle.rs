@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use super::{BUNDLE_FORMAT, BUNDLE_VERSION, DenseStage, Manifest, Program, Weights, fnv1a64_hex};
+use super::{DenseStage, Manifest, Program, Weights, fnv1a64_hex};
 
 /// Why a bundle could not be loaded. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -65,35 +65,9 @@ impl Bundle {
         let invalid = |path: &Path, what: String| BundleError::Invalid { path: path.into(), what };
         let bytes = read_regular(&mpath, MAX_MANIFEST_BYTES, None)?;
         let text = String::from_utf8(bytes).map_err(|_| invalid(&mpath, "not UTF-8 text".into()))?;
-        let manifest: Manifest =
-            serde_json::from_str(&text).map_err(|e| invalid(&mpath, format!("not a bundle manifest: {e}")))?;
-        if manifest.format != BUNDLE_FORMAT {
-            return Err(invalid(&mpath, format!("format {:?}, expected {BUNDLE_FORMAT:?}", manifest.format)));
-        }
-        if manifest.version != BUNDLE_VERSION {
-            return Err(invalid(&mpath, format!("version {}, this runtime reads version {BUNDLE_VERSION}", manifest.version)));
-        }
-        if !manifest.occupancy_logit_threshold.is_finite() {
-            return Err(invalid(
-                &mpath,
-                format!("occupancy_logit_threshold {} is not a finite number", manifest.occupancy_logit_threshold),
-            ));
-        }
-        if !(2..=MAX_LEVELS).contains(&manifest.levels) {
-            return Err(invalid(&mpath, format!("levels {}: a bundle has 2 to {MAX_LEVELS}", manifest.levels)));
-        }
+        let manifest = Manifest::parse(&text).map_err(|what| invalid(&mpath, what))?;
         let mut files = HashMap::new();
         for f in &manifest.files {
-            // Only the format's own files, as plain names inside the folder: never a path.
-            if !BUNDLE_FILES.contains(&f.name.as_str()) {
-                return Err(invalid(
-                    &mpath,
-                    format!("file entry {:?}: a bundle holds only {}", f.name, BUNDLE_FILES.join(" and ")),
-                ));
-            }
-            if files.contains_key(&f.name) {
-                return Err(invalid(&mpath, format!("file entry {:?} appears twice", f.name)));
-            }
             let p = dir.join(&f.name);
             let bytes = read_regular(&p, MAX_FILE_BYTES, Some(f.bytes))?;
             let sum = fnv1a64_hex(&bytes);
@@ -113,14 +87,10 @@ impl Bundle {
     }
 }
 
-/// The files a bundle's manifest may list (besides itself).
-pub const BUNDLE_FILES: [&str; 2] = ["dense.onnx", "sparse.safetensors"];
 /// Largest manifest read, bytes.
 const MAX_MANIFEST_BYTES: u64 = 64 << 20;
 /// Largest weights or ONNX file read, bytes.
 const MAX_FILE_BYTES: u64 = 2 << 30;
-/// Most hierarchy levels a bundle may declare.
-const MAX_LEVELS: usize = 8;
 
 /// Reads `path` if it is a regular file (not a symlink, device or folder) of at most `limit`
 /// bytes, and of exactly `expect` bytes if given, checked before anything is read.

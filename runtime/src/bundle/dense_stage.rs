@@ -23,9 +23,30 @@ impl std::fmt::Debug for DenseStage {
 }
 
 impl DenseStage {
-    /// Parses an ONNX model.
+    /// Parses an ONNX model. The protobuf is decoded and its graph's names checked here first
+    /// (every graph output and node input is a graph input, an initializer or a node's output),
+    /// because the ONNX translator indexes them without checking; a panic of the translator on
+    /// any other malformed graph is caught and returned as an error.
     pub fn parse(onnx: &[u8]) -> Result<DenseStage, String> {
-        let model = tract_onnx::onnx().model_for_read(&mut &onnx[..]).map_err(|e| format!("{e:#}"))?;
+        let onnx_parser = tract_onnx::onnx();
+        let proto = onnx_parser.proto_model_for_read(&mut &onnx[..]).map_err(|e| format!("{e:#}"))?;
+        let graph = proto.graph.as_ref().ok_or("the model has no graph")?;
+        let mut known: std::collections::HashSet<&str> = graph.input.iter().map(|i| i.name.as_str()).collect();
+        known.extend(graph.initializer.iter().map(|t| t.name.as_str()));
+        for node in &graph.node {
+            known.extend(node.output.iter().map(String::as_str));
+        }
+        for node in &graph.node {
+            if let Some(i) = node.input.iter().find(|i| !i.is_empty() && !known.contains(i.as_str())) {
+                return Err(format!("node {:?} reads {i:?}, which nothing in the graph produces", node.name));
+            }
+        }
+        if let Some(o) = graph.output.iter().find(|o| !known.contains(o.name.as_str())) {
+            return Err(format!("graph output {:?} is produced by no node", o.name));
+        }
+        let model = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| onnx_parser.model_for_proto_model(&proto)))
+            .map_err(|_| "the ONNX translator failed on this graph (a malformed model)".to_string())?
+            .map_err(|e| format!("{e:#}"))?;
         Ok(DenseStage { model, plans: Mutex::new(HashMap::new()) })
     }
 
@@ -33,12 +54,15 @@ impl DenseStage {
         if let Some(p) = self.plans.lock().map_err(|_| "plan cache poisoned")?.get(&shape) {
             return Ok(p.clone());
         }
-        let plan = self
-            .model
-            .clone()
-            .with_input_fact(0, f32::fact(shape).into())
-            .and_then(|m| m.into_optimized())
-            .and_then(|m| m.into_runnable())
+        let optimise = || {
+            self.model
+                .clone()
+                .with_input_fact(0, f32::fact(shape).into())
+                .and_then(|m| m.into_optimized())
+                .and_then(|m| m.into_runnable())
+        };
+        let plan = std::panic::catch_unwind(std::panic::AssertUnwindSafe(optimise))
+            .map_err(|_| format!("optimising the dense stage for shape {shape:?}: the optimiser failed on this model"))?
             .map_err(|e| format!("optimising the dense stage for shape {shape:?}: {e:#}"))?;
         self.plans.lock().map_err(|_| "plan cache poisoned")?.insert(shape, plan.clone());
         Ok(plan)

@@ -243,3 +243,40 @@ pub fn fnv1a64_hex(bytes: &[u8]) -> String {
     let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3));
     format!("{h:016x}")
 }
+
+/// The files a bundle's manifest may list (besides itself).
+pub const BUNDLE_FILES: [&str; 2] = ["dense.onnx", "sparse.safetensors"];
+/// Most hierarchy levels a bundle may declare.
+pub const MAX_LEVELS: usize = 8;
+
+impl Manifest {
+    /// Parses a manifest's JSON and checks what needs no other file: the format and version, a
+    /// finite occupancy threshold, 2 to [`MAX_LEVELS`] levels, and file entries that are the
+    /// format's own plain names ([`BUNDLE_FILES`]), each once. The plan is checked against the
+    /// weights by [`super::Program::compile`].
+    pub fn parse(text: &str) -> Result<Manifest, String> {
+        let m: Manifest = serde_json::from_str(text).map_err(|e| format!("not a bundle manifest: {e}"))?;
+        if m.format != BUNDLE_FORMAT {
+            return Err(format!("format {:?}, expected {BUNDLE_FORMAT:?}", m.format));
+        }
+        if m.version != BUNDLE_VERSION {
+            return Err(format!("version {}, this runtime reads version {BUNDLE_VERSION}", m.version));
+        }
+        if !m.occupancy_logit_threshold.is_finite() {
+            return Err(format!("occupancy_logit_threshold {} is not a finite number", m.occupancy_logit_threshold));
+        }
+        if !(2..=MAX_LEVELS).contains(&m.levels) {
+            return Err(format!("levels {}: a bundle has 2 to {MAX_LEVELS}", m.levels));
+        }
+        for (i, f) in m.files.iter().enumerate() {
+            // Only the format's own files, as plain names inside the folder: never a path.
+            if !BUNDLE_FILES.contains(&f.name.as_str()) {
+                return Err(format!("file entry {:?}: a bundle holds only {}", f.name, BUNDLE_FILES.join(" and ")));
+            }
+            if m.files[..i].iter().any(|g| g.name == f.name) {
+                return Err(format!("file entry {:?} appears twice", f.name));
+            }
+        }
+        Ok(m)
+    }
+}

@@ -26,6 +26,8 @@ pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};
 pub use free_space::{FREE_SPACE_CHANNELS, FreeSpaceGrid};
 pub use golden::{Golden, GoldenLevel};
-pub use manifest::{BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, Manifest, PlanOp, fnv1a64_hex};
+pub use manifest::{
+    BUNDLE_FILES, BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, MAX_LEVELS, Manifest, PlanOp, fnv1a64_hex,
+};
 pub use program::Program;
 pub use weights::Weights;

@@ -40,7 +40,8 @@ pub fn split_stray_frames(frames: Vec<Frame>) -> (Vec<Frame>, Vec<SkippedFrame>)
         return (frames, Vec::new());
     }
     let centres: Vec<[f64; 3]> = frames.iter().map(|f| f.pose.centre()).map(|c| [c.x, c.y, c.z]).collect();
-    let cell = |p: [f64; 3]| p.map(|v| (v / STRAY_LINK_M).floor() as i64);
+    // Clamped so that far-away cameras (any finite pose) keep the neighbour arithmetic in range.
+    let cell = |p: [f64; 3]| p.map(|v| (v / STRAY_LINK_M).floor().clamp(-1e15, 1e15) as i64);
     let mut grid: FxHashMap<[i64; 3], Vec<usize>> = FxHashMap::default();
     for (i, &c) in centres.iter().enumerate() {
         grid.entry(cell(c)).or_default().push(i);
