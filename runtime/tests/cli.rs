@@ -212,6 +212,17 @@ fn crafted_inputs_fail_before_taking_memory() {
     std::fs::write(&cam, k.to_string()).expect("write");
     fuse_fails(&dir, &scan, &[], &["camera.json", "off the optical axis"]);
 
+    // A whole scan 3 km from its world origin: beyond the ±2¹⁷-voxel range at 2 cm (±2.6 km), an
+    // error naming the frame rather than silently dropped blocks; inside it at 4 cm (±5.2 km).
+    let mut frames = crate::readers::demo_frames(3);
+    for (_, pose) in &mut frames {
+        pose.0.translation.x += 3000.0;
+    }
+    let far_scan = dir.path("far-scan");
+    write_fixture(&far_scan, ScanLayout::Sgnn, &frames);
+    fuse_fails(&dir, &far_scan, &[], &["frame 000000", "coordinate range", "131072 voxels"]);
+    ok(&run_infer(&["fuse", s(&far_scan), "-o", s(&dir.path("far4.tsdf")), "--voxel-size", "0.04"]));
+
     // A .tsdf with two voxels 100 000 voxels apart: the dense coarse grid over its box would
     // take petabytes; refused naming the box, and --max-memory bounds a normal scene too.
     let model = crate::support::root().join("models/default");

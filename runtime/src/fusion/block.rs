@@ -5,14 +5,21 @@ pub const BLOCK_SIZE: i32 = 8;
 /// Voxels in a block.
 pub const BLOCK_VOXELS: usize = 512;
 
-/// Largest |block coordinate| that packs into a key: 2²⁰ − 1 blocks (≈ 168 km at 2 cm voxels).
-pub const MAX_BLOCK_COORD: i32 = (1 << 20) - 1;
+/// The pipeline's one coordinate range: voxel indices on every axis lie in
+/// `-VOXEL_RANGE..VOXEL_RANGE` (±2¹⁷ voxels: ±2.6 km at 2 cm, ±5.2 km at 4 cm), the range of the
+/// sparse tensors ([`crate::sparse::COORD_MIN`]..=[`crate::sparse::COORD_MAX`]). Fusion, the
+/// `.tsdf` format, completion and meshing all accept exactly this range.
+pub const VOXEL_RANGE: i32 = 1 << 17;
+
+/// Largest block coordinate: blocks `-VOXEL_RANGE/8 ..= MAX_BLOCK_COORD` hold exactly the voxels
+/// of [`VOXEL_RANGE`].
+pub const MAX_BLOCK_COORD: i32 = VOXEL_RANGE / BLOCK_SIZE - 1;
 
 /// Packs a block coordinate into a `u64` hash key (21 bits per axis, offset binary).
-/// `None` outside ±[`MAX_BLOCK_COORD`].
+/// `None` outside `-VOXEL_RANGE/8 ..= MAX_BLOCK_COORD`.
 #[inline]
 pub fn block_key(b: [i32; 3]) -> Option<u64> {
-    if b.iter().any(|c| c.abs() > MAX_BLOCK_COORD) {
+    if b.iter().any(|&c| !(-VOXEL_RANGE / BLOCK_SIZE..=MAX_BLOCK_COORD).contains(&c)) {
         return None;
     }
     let f = |c: i32| (c + (1 << 20)) as u64;

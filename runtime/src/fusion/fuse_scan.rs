@@ -18,6 +18,21 @@ pub enum FuseScanError {
     /// A frame could not be loaded.
     #[error(transparent)]
     Scan(#[from] ScanError),
+    /// A frame's surface lies beyond the coordinate range.
+    #[error(
+        "frame {frame}: its surface reaches beyond the coordinate range (±{range} voxels per axis, ±{metres:.0} m at {voxel_size} m \
+         voxels); the scan lies too far from its world origin (a stray pose? see --keep-stray), or fuse it with larger voxels"
+    )]
+    OutOfRange {
+        /// The frame's name.
+        frame: String,
+        /// The range, voxels.
+        range: i32,
+        /// The range, metres.
+        metres: f64,
+        /// The voxel size, metres.
+        voxel_size: f32,
+    },
     /// The selection chose no frame.
     #[error("frame selection {selection} keeps none of the {available} frames with valid poses")]
     NoFrames {
@@ -88,6 +103,15 @@ pub fn fuse_scan_multi(
                 let t = Instant::now();
                 integrator.integrate(image, &scan.intrinsics, &scan.frames[i].pose);
                 *seconds += t.elapsed().as_secs_f64();
+                if integrator.out_of_range_blocks() > 0 {
+                    let voxel_size = integrator.params().voxel_size;
+                    return Err(FuseScanError::OutOfRange {
+                        frame: scan.frames[i].name.clone(),
+                        range: super::VOXEL_RANGE,
+                        metres: f64::from(super::VOXEL_RANGE) * f64::from(voxel_size),
+                        voxel_size,
+                    });
+                }
             }
             progress.inc(1);
         }

@@ -2,6 +2,7 @@
 //! voxel hashing), with free-space carving for the known-state mask.
 
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::block::{BLOCK_SIZE, Block, block_key};
 use super::block_traversal::{fast_floor, traverse_cells};
@@ -95,6 +96,8 @@ pub struct Integrator {
     volume: TsdfVolume,
     frames: u32,
     timings: IntegrationTimings,
+    /// Blocks a frame's band or carving reached beyond [`super::VOXEL_RANGE`] (not fused).
+    out_of_range: u64,
 }
 
 /// Seconds spent in each phase of [`Integrator::integrate`], summed over frames.
@@ -269,6 +272,7 @@ impl Integrator {
             volume: TsdfVolume::new(grid, params.truncation_voxels),
             frames: 0,
             timings: IntegrationTimings::default(),
+            out_of_range: 0,
         })
     }
 
@@ -290,6 +294,12 @@ impl Integrator {
     /// Seconds per phase so far.
     pub fn timings(&self) -> IntegrationTimings {
         self.timings
+    }
+
+    /// Blocks the frames so far reached beyond the coordinate range ([`super::VOXEL_RANGE`]) and
+    /// that were therefore not fused (0 for any scan within ±2¹⁷ voxels of its origin).
+    pub fn out_of_range_blocks(&self) -> u64 {
+        self.out_of_range
     }
 
     /// Finishes and returns the volume.
@@ -320,11 +330,13 @@ impl Integrator {
             t: aligned_from_cam.translation.to_f32().map(|c| c / vs),
         };
 
-        let band_keys = collect_band_keys(&frame, tau_m, BLOCK_SIZE as f32 * vs, &to_block);
+        let dropped = AtomicU64::new(0);
+        let band_keys = collect_band_keys(&frame, tau_m, BLOCK_SIZE as f32 * vs, &to_block, &dropped);
         let t2 = std::time::Instant::now();
         let carve_keys = if p.carve_free_space {
             let near = p.depth_min;
-            collect_keys(&frame, p.carve_ray_stride as usize, |d| (d - tau_m > near).then_some((near, d - tau_m)), &to_block)
+            let segment = |d: f32| (d - tau_m > near).then_some((near, d - tau_m));
+            collect_keys(&frame, p.carve_ray_stride as usize, segment, &to_block, &dropped)
         } else {
             Vec::new()
         };
@@ -353,6 +365,7 @@ impl Integrator {
             }
         });
         self.frames += 1;
+        self.out_of_range += dropped.into_inner();
         let t4 = std::time::Instant::now();
         let tm = &mut self.timings;
         tm.prepare += (t1 - t0).as_secs_f64();
@@ -385,7 +398,7 @@ impl BlockSpace {
 /// Per 8×8 pixel tile whose depths span at most `flat` metres, the blocks overlapping the
 /// bounding box of the tile's frustum piece `[d_min − τ, d_max + τ]` are taken (a superset of the
 /// per-ray traversal, 64 times cheaper); tiles with depth discontinuities are traversed ray by ray.
-fn collect_band_keys(frame: &PreparedFrame, tau_m: f32, flat: f32, space: &BlockSpace) -> Vec<u64> {
+fn collect_band_keys(frame: &PreparedFrame, tau_m: f32, flat: f32, space: &BlockSpace, dropped: &AtomicU64) -> Vec<u64> {
     let [fx, fy, cx, cy] = frame.k;
     let tiles_y = frame.height.div_ceil(TILE);
     let tiles_x = frame.width.div_ceil(TILE);
@@ -423,7 +436,12 @@ fn collect_band_keys(frame: &PreparedFrame, tau_m: f32, flat: f32, space: &Block
                     for x in lo[0]..=hi[0] {
                         for y in lo[1]..=hi[1] {
                             for z in lo[2]..=hi[2] {
-                                out.extend(block_key([x, y, z]));
+                                match block_key([x, y, z]) {
+                                    Some(key) => out.push(key),
+                                    None => {
+                                        dropped.fetch_add(1, Ordering::Relaxed);
+                                    }
+                                }
                             }
                         }
                     }
@@ -437,12 +455,14 @@ fn collect_band_keys(frame: &PreparedFrame, tau_m: f32, flat: f32, space: &Block
                                 continue;
                             }
                             let ray = [(u as f32 - cx) / fx, y, 1.0];
-                            trace_ray(space, ray, d - tau_m, d + tau_m, |c| {
-                                if let Some(key) = block_key(c)
-                                    && key != last
-                                {
+                            trace_ray(space, ray, d - tau_m, d + tau_m, |c| match block_key(c) {
+                                Some(key) if key != last => {
                                     out.push(key);
                                     last = key;
+                                }
+                                Some(_) => {}
+                                None => {
+                                    dropped.fetch_add(1, Ordering::Relaxed);
                                 }
                             });
                         }
@@ -479,6 +499,7 @@ fn collect_keys(
     stride: usize,
     segment: impl Fn(f32) -> Option<(f32, f32)> + Sync,
     space: &BlockSpace,
+    dropped: &AtomicU64,
 ) -> Vec<u64> {
     let rows: Vec<usize> = (0..frame.height).step_by(stride).collect();
     let cols: Vec<usize> = (0..frame.width).step_by(stride).collect();
@@ -501,13 +522,15 @@ fn collect_keys(
                         }
                         let Some((z0, z1)) = segment(d) else { continue };
                         let ray = [(u as f32 - cx) / fx, y, 1.0];
-                        trace_ray(space, ray, z0, z1, |c| {
-                            if let Some(key) = block_key(c)
-                                && !recent.contains(&key)
-                            {
+                        trace_ray(space, ray, z0, z1, |c| match block_key(c) {
+                            Some(key) if !recent.contains(&key) => {
                                 out.push(key);
                                 recent[slot] = key;
                                 slot = (slot + 1) % recent.len();
+                            }
+                            Some(_) => {}
+                            None => {
+                                dropped.fetch_add(1, Ordering::Relaxed);
                             }
                         });
                     }

@@ -8,7 +8,9 @@ mod known_state;
 mod tsdf_volume;
 mod voxel_grid;
 
-pub use block::{BLOCK_SIZE, BLOCK_VOXELS, BandData, Block, MAX_BLOCK_COORD, block_key, block_of_key, split_voxel, voxel_of};
+pub use block::{
+    BLOCK_SIZE, BLOCK_VOXELS, BandData, Block, MAX_BLOCK_COORD, VOXEL_RANGE, block_key, block_of_key, split_voxel, voxel_of,
+};
 pub use fuse_scan::{FuseScanError, FusionReport, fuse_scan, fuse_scan_multi};
 pub use integrator::{FusionError, FusionParams, IntegrationTimings, Integrator};
 pub use known_state::KnownState;
