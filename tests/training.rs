@@ -61,6 +61,9 @@ pub fn tiny() -> TrainConfig {
         batch_size: 2,
         iterations: 8,
         learning_rate: 1e-3,
+        // Decaying from iteration 2: the resume test then covers the schedule too.
+        lr_final_fraction: 0.5,
+        lr_decay_start: 2,
         checkpoint_every: 3,
         validate_every: 0,
         validation_crops: 0,
@@ -435,4 +438,17 @@ fn full_model_weight_gradients_match_finite_differences() {
         checked += 1;
     }
     assert_eq!(checked, picks.len());
+}
+
+#[test]
+fn the_learning_rate_decays_along_a_half_cosine() {
+    let c =
+        TrainConfig { iterations: 1000, learning_rate: 1e-3, lr_final_fraction: 0.1, lr_decay_start: 200, ..TrainConfig::cpu() };
+    let lr = |s| c.learning_rate_at(s);
+    assert_eq!((lr(0), lr(200)), (1e-3, 1e-3), "constant before the decay starts");
+    assert!((lr(600) - 0.55e-3).abs() < 1e-12, "half way: the mean of the two rates ({})", lr(600));
+    assert!((lr(1000) - 1e-4).abs() < 1e-12 && (lr(5000) - 1e-4).abs() < 1e-12, "the final rate from the last iteration on");
+    assert!((201..1000).all(|s| lr(s) < lr(s - 1)), "strictly falling");
+    assert_eq!(TrainConfig::cpu().learning_rate_at(7999), 1e-3, "the preset keeps SG-NN's constant rate");
+    assert!(TrainConfig { lr_final_fraction: 0.0, ..TrainConfig::cpu() }.validate().is_err());
 }

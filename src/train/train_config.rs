@@ -25,6 +25,12 @@ pub struct TrainConfig {
     pub iterations: usize,
     /// Adam learning rate (β = 0.9, 0.999, ε = 1e-8, no weight decay as SG-NN).
     pub learning_rate: f64,
+    /// Learning-rate decay: from iteration `lr_decay_start` the rate falls along a half cosine
+    /// to `learning_rate · lr_final_fraction` at `iterations` (a pure function of the
+    /// iteration, so a resumed run follows the same schedule). Default 1 (constant, SG-NN's).
+    pub lr_final_fraction: f64,
+    /// The iteration the decay starts at. Default 0.
+    pub lr_decay_start: usize,
     /// Checkpoint every this many iterations (and at the end).
     pub checkpoint_every: usize,
     /// Validate every this many iterations (0 = never).
@@ -59,6 +65,8 @@ impl TrainConfig {
             batch_size: 4,
             iterations: 8_000,
             learning_rate: 1e-3,
+            lr_final_fraction: 1.0,
+            lr_decay_start: 0,
             checkpoint_every: 100,
             validate_every: 500,
             validation_crops: 32,
@@ -107,6 +115,9 @@ impl TrainConfig {
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
             return Err(format!("learning_rate must be positive (got {})", self.learning_rate));
         }
+        if !(self.lr_final_fraction.is_finite() && self.lr_final_fraction > 0.0 && self.lr_final_fraction <= 1.0) {
+            return Err(format!("lr_final_fraction must be in (0, 1] (got {})", self.lr_final_fraction));
+        }
         if !(0.0..=1.0).contains(&self.real_fraction) {
             return Err(format!("real_fraction must be in [0, 1] (got {})", self.real_fraction));
         }
@@ -114,5 +125,17 @@ impl TrainConfig {
             return Err(format!("voxel_size must be positive (got {})", self.voxel_size));
         }
         Ok(())
+    }
+
+    /// The learning rate of iteration `step` (0-based): constant until `lr_decay_start`, then a
+    /// half cosine down to `learning_rate · lr_final_fraction` at the last iteration.
+    pub fn learning_rate_at(&self, step: usize) -> f64 {
+        let (start, end) = (self.lr_decay_start, self.iterations.max(1));
+        if self.lr_final_fraction >= 1.0 || step <= start || end <= start {
+            return self.learning_rate;
+        }
+        let t = ((step - start) as f64 / (end - start) as f64).min(1.0);
+        let f = self.lr_final_fraction + (1.0 - self.lr_final_fraction) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos());
+        self.learning_rate * f
     }
 }

@@ -256,7 +256,7 @@ pub fn train(
         let t_forward = it0.elapsed().as_secs_f64();
         let grads = GradientsParams::from_grads(losses.total.backward(), &model);
         let t_backward = it0.elapsed().as_secs_f64();
-        model = optimizer.step(config.learning_rate, model, grads);
+        model = optimizer.step(config.learning_rate_at(state.step), model, grads);
         state.step += 1;
         state.rng_state = rng.state();
         let seconds = it0.elapsed().as_secs_f64();
