@@ -3,10 +3,11 @@
 
 use std::path::PathBuf;
 
-use sgnn::eval::{Reference, distance_metrics, invention_metrics, point_triangle_distance, scan_agreement, surface_metrics};
+use sgnn::eval::{Reference, distance_metrics, invention_metrics, scan_agreement, surface_metrics};
 use sgnn::runtime::fusion::{TsdfVolume, VoxelGrid};
 use sgnn::runtime::geometry::UpAlignment;
 use sgnn::runtime::mesh::TriMesh;
+use sgnn::runtime::mesh::point_triangle_distance;
 
 struct Scratch(PathBuf);
 

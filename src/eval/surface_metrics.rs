@@ -4,7 +4,7 @@
 //! neighbours come from a hash grid; distances are truncated at [`MAX_DISTANCE_VOXELS`].
 
 use rustc_hash::FxHashMap;
-use sgnn_runtime::mesh::TriMesh;
+use sgnn_runtime::mesh::{TriMesh, nearest_in_rings};
 
 /// Distances beyond this many voxels count as this many (for accuracy, completeness, Chamfer).
 pub const MAX_DISTANCE_VOXELS: f64 = 10.0;
@@ -55,32 +55,6 @@ impl Grid {
         });
         d.min(max)
     }
-}
-
-/// Nearest-neighbour search over a hash grid of `cell`-sized cells around `p`: visits the cells
-/// ring by ring (Chebyshev distance 0, 1, …, out to `max`), calling `visit(cell, &mut best)` for
-/// each, and stops once `best` is within the rings already searched (anything stored in a cell of
-/// a farther ring is farther away). Returns `best`, starting from infinity.
-pub(super) fn nearest_in_rings(p: [f32; 3], cell: f64, max: f64, mut visit: impl FnMut([i32; 3], &mut f64)) -> f64 {
-    let c = p.map(|v| (f64::from(v) / cell).floor() as i32);
-    let mut best = f64::INFINITY;
-    let rings = (max / cell).ceil() as i32 + 1;
-    for r in 0..=rings {
-        // Once a point is found, one more ring can still hold a closer one.
-        if best <= f64::from((r - 1).max(0)) * cell {
-            break;
-        }
-        for dx in -r..=r {
-            for dy in -r..=r {
-                for dz in -r..=r {
-                    if dx.abs().max(dy.abs()).max(dz.abs()) == r {
-                        visit([c[0] + dx, c[1] + dy, c[2] + dz], &mut best);
-                    }
-                }
-            }
-        }
-    }
-    best
 }
 
 /// Metrics of `mesh` against `gt` (both in metres; `voxel` = voxel edge, metres). `None` if

@@ -7,6 +7,7 @@ mod mesh_sdf;
 mod ply;
 mod render;
 mod tri_mesh;
+mod triangle_distance;
 
 pub use glb::{MeshWriteError, encode_glb, write_glb, z_up_to_gltf};
 pub use marching_cubes::{MeshRangeError, TRUNCATION_MARGIN, marching_cubes};
@@ -14,3 +15,4 @@ pub use mesh_sdf::{closest_point_on_triangle, mesh_to_tsdf};
 pub use ply::{encode_ply, write_ply};
 pub use render::{Frame, Image, View, render, render_panels};
 pub use tri_mesh::{EdgeReport, TriMesh};
+pub use triangle_distance::{TriangleDistance, nearest_in_rings, point_triangle_distance};
