@@ -21,6 +21,7 @@ mod mesh_sphere;
 mod readers;
 mod room_generator;
 mod sensor_model;
+mod simplify;
 mod shipped_model;
 mod sparse_conv;
 mod tsdf_file;

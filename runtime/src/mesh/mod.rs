@@ -6,6 +6,7 @@ mod mc_tables;
 mod mesh_sdf;
 mod ply;
 mod render;
+mod simplify;
 mod tri_mesh;
 mod triangle_distance;
 
@@ -14,5 +15,6 @@ pub use marching_cubes::{MeshRangeError, TRUNCATION_MARGIN, marching_cubes};
 pub use mesh_sdf::{closest_point_on_triangle, mesh_to_tsdf};
 pub use ply::{encode_ply, write_ply};
 pub use render::{Frame, Image, View, render, render_panels};
+pub use simplify::{SimplifyError, SimplifyReport, simplify_mesh};
 pub use tri_mesh::{EdgeReport, TriMesh};
 pub use triangle_distance::{TriangleDistance, nearest_in_rings, point_triangle_distance};

@@ -85,6 +85,11 @@ pub struct CompleteArgs {
     /// (1 = seen in the input, 0 = completed).
     #[arg(long)]
     pub attributes: bool,
+    /// Simplify the mesh to at most N triangles (quadric error; open borders and the
+    /// observed/completed boundary stay in place); the summary reports the geometric error
+    /// against the unsimplified mesh.
+    #[arg(long, value_name = "N")]
+    pub max_triangles: Option<usize>,
     /// Frames to fuse (scan folders only; see `fuse --help`).
     #[arg(long, default_value = "all")]
     pub frames: String,
@@ -204,6 +209,11 @@ pub struct MeshArgs {
     /// Vertex colours.
     #[arg(long, value_enum, default_value_t = ColorArg::None)]
     pub color: ColorArg,
+    /// Simplify the mesh to at most N triangles (quadric error; open borders and the
+    /// observed/completed boundary stay in place); the summary reports the geometric error
+    /// against the unsimplified mesh.
+    #[arg(long, value_name = "N")]
+    pub max_triangles: Option<usize>,
     /// Write a JSON summary here as well.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,

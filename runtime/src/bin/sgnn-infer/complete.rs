@@ -14,7 +14,7 @@ use sgnn_runtime::tsdf::{read_tsdf, write_tsdf};
 
 use crate::args::CompleteArgs;
 use crate::fuse::{UpChoice, choose_up, layout, parse_intrinsics};
-use crate::mesh::{extract, mesh_rows, write_mesh};
+use crate::mesh::{apply_budget, budget_row, extract, mesh_rows, write_mesh};
 use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress, spinner, write_summary};
 
 /// Output voxel size for scan folders when `--voxel-size` is not given, metres.
@@ -119,11 +119,17 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let t = Instant::now();
     let out_volume = fine.as_ref().unwrap_or(&done.volume);
     let mut mesh = extract(out_volume, a.color)?;
-    if a.attributes {
+    // The attributes also mark the observed/completed boundary that simplification keeps.
+    if a.attributes || a.max_triangles.is_some() {
         match (&fine, &blend) {
             (Some(f), Some(b)) => annotate_blended(&mut mesh, &done, f, b),
             _ => annotate_mesh(&mut mesh, &done, &input),
         }
+    }
+    let voxel = out_volume.grid().voxel_size;
+    let (mut mesh, simplified) = apply_budget(mesh, a.max_triangles, voxel)?;
+    if !a.attributes {
+        mesh.scalars.clear();
     }
     let areas = match (&fine, &blend) {
         (Some(f), Some(b)) => surface_areas(&mesh, f.grid().voxel_size, |v| b.from_scan(f, v)),
@@ -202,6 +208,10 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             stages.join(", ")
         ),
     ));
+    if let Some(r) = &simplified {
+        let (k, v) = budget_row(r, voxel);
+        rows.push((k, v));
+    }
     let peak = peak_rss_bytes();
     rows.push(("peak memory", mib(peak)));
     rows.push(("output", a.output.display().to_string()));
@@ -220,6 +230,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "levels": r.levels.iter().map(|l| json!({"level": l.level, "candidates": l.set.len()})).collect::<Vec<_>>(),
             "predicted_voxels": surface,
             "triangles": mesh.triangle_count(),
+            "simplified": simplified,
             "observed_area_m2": areas.observed_m2,
             "completed_area_m2": areas.completed_m2,
             "stages": r.stages.iter().map(|(n, s)| json!({"stage": n, "seconds": s})).collect::<Vec<_>>(),

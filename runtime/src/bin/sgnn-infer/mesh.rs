@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::Context;
 use serde_json::json;
 use sgnn_runtime::fusion::TsdfVolume;
-use sgnn_runtime::mesh::{TriMesh, marching_cubes, write_glb, write_ply};
+use sgnn_runtime::mesh::{SimplifyReport, TriMesh, marching_cubes, simplify_mesh, write_glb, write_ply};
 use sgnn_runtime::tsdf::read_tsdf;
 
 use crate::args::{ColorArg, MeshArgs};
@@ -24,6 +24,42 @@ pub fn extract(volume: &TsdfVolume, color: ColorArg) -> anyhow::Result<TriMesh> 
 }
 
 /// Writes `mesh` as `.glb` or `.ply` by the extension `ext` of `path`.
+/// Applies `--max-triangles` (if given) to `mesh`, with `voxel` metres for the error's units.
+pub fn apply_budget(
+    mesh: TriMesh,
+    max_triangles: Option<usize>,
+    voxel: f32,
+) -> anyhow::Result<(TriMesh, Option<SimplifyReport>)> {
+    match max_triangles {
+        None => Ok((mesh, None)),
+        Some(n) => {
+            let (m, r) = simplify_mesh(&mesh, n, voxel)?;
+            Ok((m, Some(r)))
+        }
+    }
+}
+
+/// The summary row of a simplification.
+pub fn budget_row(r: &SimplifyReport, voxel: f32) -> (&'static str, String) {
+    let v = f64::from(voxel);
+    (
+        "simplified",
+        format!(
+            "{} → {} triangles (budget {}); error vs the full mesh: mean {:.3} voxels, max {:.2} voxels; {}",
+            r.triangles_before,
+            r.triangles_after,
+            r.max_triangles,
+            r.mean_error_m / v,
+            r.max_error_m / v,
+            match r.relaxed {
+                0 => format!("{} observed/completed boundary vertices and the open borders kept", r.locked_vertices),
+                1 => "open borders kept; the observed/completed boundary released to meet the budget".into(),
+                _ => "borders released to meet the budget".into(),
+            }
+        ),
+    )
+}
+
 pub fn write_mesh(path: &Path, ext: &str, mesh: &TriMesh) -> anyhow::Result<()> {
     match ext {
         "ply" => write_ply(path, mesh)?,
@@ -55,6 +91,8 @@ pub fn run(a: MeshArgs, quiet: bool) -> anyhow::Result<()> {
     spin.set_message("marching cubes");
     let t = Instant::now();
     let mesh = extract(&file.volume, a.color).with_context(|| a.input.display().to_string())?;
+    let voxel = file.volume.grid().voxel_size;
+    let (mesh, simplified) = apply_budget(mesh, a.max_triangles, voxel)?;
     let seconds_mesh = t.elapsed().as_secs_f64();
     spin.set_message("writing");
     write_mesh(&a.output, &ext, &mesh)?;
@@ -63,6 +101,10 @@ pub fn run(a: MeshArgs, quiet: bool) -> anyhow::Result<()> {
     let peak = peak_rss_bytes();
     let mut rows = vec![("input", a.input.display().to_string())];
     rows.extend(mesh_rows(&mesh));
+    if let Some(r) = &simplified {
+        let (k, v) = budget_row(r, voxel);
+        rows.push((k, v));
+    }
     rows.push(("time", format!("{seconds:.2} s total, marching cubes {seconds_mesh:.3} s")));
     rows.push(("peak memory", mib(peak)));
     rows.push(("output", a.output.display().to_string()));
@@ -76,6 +118,7 @@ pub fn run(a: MeshArgs, quiet: bool) -> anyhow::Result<()> {
             "vertices": mesh.positions.len(),
             "area_m2": mesh.area(),
             "boundary_edges": mesh.edge_report().boundary,
+            "simplified": simplified,
             "threads": rayon::current_num_threads(),
             "seconds_mesh": seconds_mesh,
             "seconds": seconds,
