@@ -15,6 +15,14 @@ if ! grep -q "\"version\": \"$GLTF_VALIDATOR_VERSION\"" .tools/node_modules/gltf
   mkdir -p .tools
   npm install --prefix .tools --no-save --no-audit --no-fund --loglevel=error "gltf-validator@$GLTF_VALIDATOR_VERSION"
 fi
+GLTF_TRANSFORM_VERSION=4.5.1
+MESHOPTIMIZER_VERSION=0.22.0
+step "tools: glTF-Transform $GLTF_TRANSFORM_VERSION + meshoptimizer $MESHOPTIMIZER_VERSION (npm, into .tools/; the independent GLB decoder)"
+if ! grep -q "\"version\": \"$GLTF_TRANSFORM_VERSION\"" .tools/node_modules/@gltf-transform/extensions/package.json 2>/dev/null \
+  || ! grep -q "\"version\": \"$MESHOPTIMIZER_VERSION\"" .tools/node_modules/meshoptimizer/package.json 2>/dev/null; then
+  npm install --prefix .tools --no-save --no-audit --no-fund --loglevel=error "gltf-validator@$GLTF_VALIDATOR_VERSION" \
+    "@gltf-transform/core@$GLTF_TRANSFORM_VERSION" "@gltf-transform/extensions@$GLTF_TRANSFORM_VERSION" "meshoptimizer@$MESHOPTIMIZER_VERSION"
+fi
 export SGNN_REQUIRE_VALIDATOR=1
 
 ONNXRUNTIME_VERSION=1.31.1

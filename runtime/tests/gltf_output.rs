@@ -105,3 +105,42 @@ fn ply_header_and_payload() {
     let x = f32::from_le_bytes(bytes[end..end + 4].try_into().expect("4 bytes"));
     assert_eq!(x, mesh.positions[0][0]);
 }
+
+#[test]
+fn quantized_glb_is_valid_smaller_and_decodes_within_half_a_step() {
+    use sgnn_runtime::mesh::{GlbOptions, encode_glb, encode_glb_with, quantization_step};
+    let params = FusionParams { voxel_size: 0.04, ..FusionParams::default() };
+    let mut fusion = Integrator::new(params, UpAlignment::NONE).expect("params");
+    let (room, k) = (demo_room(), demo_camera());
+    for pose in demo_trajectory(12) {
+        fusion.integrate(&room.render_depth(&k, &pose, 8.0), &k, &pose);
+    }
+    let mesh = marching_cubes(&fusion.into_volume()).expect("mesh");
+    let dir = Scratch::new("glb-quantized");
+    let (plain, small) = (dir.path("plain.glb"), dir.path("quantized.glb"));
+    std::fs::write(&plain, encode_glb(&mesh, "test").expect("glb")).expect("write");
+    std::fs::write(&small, encode_glb_with(&mesh, "test", GlbOptions { quantize: true }).expect("glb")).expect("write");
+    assert_valid_gltf(&small);
+    let (a, b) = (std::fs::metadata(&plain).expect("plain").len(), std::fs::metadata(&small).expect("small").len());
+    assert!(b * 10 < a * 6, "quantised {b} bytes vs {a}");
+    let Ok(j) = crate::support::read_gltf_independently(&small) else { return };
+    assert_eq!(j["extensionsRequired"], serde_json::json!(["KHR_mesh_quantization"]));
+    assert_eq!(
+        (j["vertices"].as_u64(), j["triangles"].as_u64()),
+        (Some(mesh.positions.len() as u64), Some(mesh.triangle_count() as u64))
+    );
+    let got: Vec<f64> = j["positions"].as_array().expect("positions").iter().map(|v| v.as_f64().expect("number")).collect();
+    let step = f64::from(quantization_step(&mesh));
+    let mut worst = 0.0f64;
+    for (p, q) in mesh.positions.iter().zip(got.chunks_exact(3)) {
+        let g = z_up_to_gltf(*p);
+        worst = (0..3).map(|k| (f64::from(g[k]) - q[k]).abs()).fold(worst, f64::max);
+    }
+    assert!(worst <= 0.5 * step * 1.001 + 1e-6, "decoded positions {worst} m off, half a step is {}", 0.5 * step);
+    let normals: Vec<f64> = j["normals"].as_array().expect("normals").iter().map(|v| v.as_f64().expect("number")).collect();
+    for (n, q) in mesh.normals.iter().zip(normals.chunks_exact(3)) {
+        let g = z_up_to_gltf(*n);
+        let err = (0..3).map(|k| (f64::from(g[k]) - q[k]).abs()).fold(0.0, f64::max);
+        assert!(err <= 0.5 / 127.0 + 1e-6, "normal off by {err}");
+    }
+}

@@ -13,12 +13,17 @@ fn a_sphere_simplified_to_a_tenth_stays_on_the_sphere() {
     let (radius, voxel) = (0.3, 0.02);
     let centre = Vec3::new(0.013, -0.027, 0.031);
     let scene = AnalyticScene { shapes: vec![Shape::Sphere { centre, radius }] };
-    let volume = fuse_scene(&scene, &orbit(centre.to_array(), 1.2), FusionParams { voxel_size: voxel, ..FusionParams::default() });
+    let volume =
+        fuse_scene(&scene, &orbit(centre.to_array(), 1.2), FusionParams { voxel_size: voxel, ..FusionParams::default() });
     let mesh = marching_cubes(&volume).expect("in range");
     let budget = mesh.triangle_count() / 10;
     let (small, r) = simplify_mesh(&mesh, budget, voxel).expect("simplify");
     eprintln!("{r:?}");
-    assert!(small.triangle_count() <= budget && small.triangle_count() > budget / 2, "{} triangles for {budget}", small.triangle_count());
+    assert!(
+        small.triangle_count() <= budget && small.triangle_count() > budget / 2,
+        "{} triangles for {budget}",
+        small.triangle_count()
+    );
     assert_eq!((r.triangles_before, r.triangles_after, r.relaxed), (mesh.triangle_count(), small.triangle_count(), 0));
     // Still one closed, outward surface, and on the sphere: the measured error is the distance
     // of the full mesh's vertices to it, small against a voxel.

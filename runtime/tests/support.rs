@@ -86,6 +86,28 @@ pub fn validate_gltf(path: &Path) -> Result<serde_json::Value, String> {
     Ok(report)
 }
 
+/// A GLB read back by glTF-Transform (`scripts/read-gltf.mjs`, an independent decoder with
+/// KHR_mesh_quantization and EXT_meshopt_compression): `Ok(json)` when it ran, `Err(reason)`
+/// when it is not installed (a failure under `SGNN_REQUIRE_VALIDATOR=1`, as for the validator).
+pub fn read_gltf_independently(path: &Path) -> Result<serde_json::Value, String> {
+    let script = root().join("scripts/read-gltf.mjs");
+    let required = std::env::var("SGNN_REQUIRE_VALIDATOR").is_ok_and(|v| v == "1");
+    let missing = |why: String| {
+        assert!(!required, "glTF-Transform required (SGNN_REQUIRE_VALIDATOR=1) but unavailable: {why}");
+        eprintln!("skipping the independent glTF read-back: {why} (install with scripts/test.sh)");
+        Err(why)
+    };
+    let out = match Command::new("node").arg(&script).arg(path).output() {
+        Ok(o) => o,
+        Err(e) => return missing(format!("node not runnable: {e}")),
+    };
+    if out.status.code() == Some(2) {
+        return missing(String::from_utf8_lossy(&out.stderr).trim().to_string());
+    }
+    assert!(out.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).map_err(|e| panic!("read-gltf output: {e}"))
+}
+
 /// Asserts that the validator (if available) finds zero errors and zero warnings.
 pub fn assert_valid_gltf(path: &Path) {
     if let Ok(r) = validate_gltf(path) {

@@ -43,10 +43,31 @@ fn pad4(buf: &mut Vec<u8>) {
     }
 }
 
+/// How a GLB is stored.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GlbOptions {
+    /// `KHR_mesh_quantization` (listed in `extensionsRequired`): positions as 16-bit integers
+    /// on the mesh's bounding box (dequantised by the node's uniform scale and translation, so
+    /// the error is at most half a step of `extent / 65535` per axis), normals as normalised
+    /// 8-bit integers, indices as 16 bits where the vertex count allows.
+    pub quantize: bool,
+}
+
+/// The quantisation step of a quantised GLB of `mesh`, metres: the longest axis of its bounding
+/// box over 65535 (positions decode within half a step per axis; 0 for an empty mesh).
+pub fn quantization_step(mesh: &TriMesh) -> f32 {
+    mesh.bounds().map_or(0.0, |(lo, hi)| (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f32::max) / 65535.0)
+}
+
 /// Encodes `mesh` (z-up metres) as a GLB in memory: one mesh, node and scene; POSITION with
 /// min/max, NORMAL, optional COLOR_0 (normalised u8 RGBA), optional custom `_NAME` f32
 /// scalars, u32 indices.
 pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
+    encode_glb_with(mesh, generator, GlbOptions::default())
+}
+
+/// [`encode_glb`] with storage options.
+pub fn encode_glb_with(mesh: &TriMesh, generator: &str, options: GlbOptions) -> Result<Vec<u8>, String> {
     if mesh.positions.len() > u32::MAX as usize - 1 {
         return Err(format!("{} vertices exceed the u32 index range", mesh.positions.len()));
     }
@@ -97,18 +118,47 @@ pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
     use json::accessor::{ComponentType, Type};
     use json::buffer::Target;
 
-    let pv = view(&mut root, &mut bin, &f32_bytes(&positions), Some(12), Target::ArrayBuffer);
-    let pa = root.push(accessor(
-        pv,
-        positions.len(),
-        Type::Vec3,
-        ComponentType::F32,
-        false,
-        Some(json::Value::from(min.to_vec())),
-        Some(json::Value::from(max.to_vec())),
-    ));
-    let nv = view(&mut root, &mut bin, &f32_bytes(&normals), Some(12), Target::ArrayBuffer);
-    let na = root.push(accessor(nv, normals.len(), Type::Vec3, ComponentType::F32, false, None, None));
+    // Quantised: one uniform step (so normals are not distorted by the node's scale).
+    let step = (0..3).map(|k| max[k] - min[k]).fold(0.0f32, f32::max) / 65535.0;
+    let step = if step > 0.0 { step } else { 1.0 };
+    let (pa, na) = if options.quantize {
+        let q: Vec<[u16; 3]> = positions
+            .iter()
+            .map(|p| std::array::from_fn(|k| ((p[k] - min[k]) / step).round().clamp(0.0, 65535.0) as u16))
+            .collect();
+        let (qmin, qmax) = q.iter().fold(([u16::MAX; 3], [0u16; 3]), |(lo, hi), p| {
+            (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
+        });
+        // Vertex attributes are 4-byte aligned: x, y, z, padding.
+        let bytes: Vec<u8> = q.iter().flat_map(|p| [p[0], p[1], p[2], 0]).flat_map(u16::to_le_bytes).collect();
+        let pv = view(&mut root, &mut bin, &bytes, Some(8), Target::ArrayBuffer);
+        let pa = root.push(accessor(
+            pv,
+            q.len(),
+            Type::Vec3,
+            ComponentType::U16,
+            false,
+            Some(json::Value::from(qmin.to_vec())),
+            Some(json::Value::from(qmax.to_vec())),
+        ));
+        let snorm = |v: f32| (v.clamp(-1.0, 1.0) * 127.0).round() as i8 as u8;
+        let bytes: Vec<u8> = normals.iter().flat_map(|n| [snorm(n[0]), snorm(n[1]), snorm(n[2]), 0]).collect();
+        let nv = view(&mut root, &mut bin, &bytes, Some(4), Target::ArrayBuffer);
+        (pa, root.push(accessor(nv, normals.len(), Type::Vec3, ComponentType::I8, true, None, None)))
+    } else {
+        let pv = view(&mut root, &mut bin, &f32_bytes(&positions), Some(12), Target::ArrayBuffer);
+        let pa = root.push(accessor(
+            pv,
+            positions.len(),
+            Type::Vec3,
+            ComponentType::F32,
+            false,
+            Some(json::Value::from(min.to_vec())),
+            Some(json::Value::from(max.to_vec())),
+        ));
+        let nv = view(&mut root, &mut bin, &f32_bytes(&normals), Some(12), Target::ArrayBuffer);
+        (pa, root.push(accessor(nv, normals.len(), Type::Vec3, ComponentType::F32, false, None, None)))
+    };
     let mut attributes = BTreeMap::new();
     attributes.insert(Checked::Valid(json::mesh::Semantic::Positions), pa);
     attributes.insert(Checked::Valid(json::mesh::Semantic::Normals), na);
@@ -127,9 +177,15 @@ pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
         let sa = root.push(accessor(sv, values.len(), Type::Scalar, ComponentType::F32, false, None, None));
         attributes.insert(Checked::Valid(json::mesh::Semantic::Extras(name.clone())), sa);
     }
-    let idx: Vec<u8> = mesh.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
+    let short = options.quantize && mesh.positions.len() <= usize::from(u16::MAX);
+    let idx: Vec<u8> = if short {
+        mesh.triangles.iter().flatten().flat_map(|&i| (i as u16).to_le_bytes()).collect()
+    } else {
+        mesh.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect()
+    };
     let iv = view(&mut root, &mut bin, &idx, None, Target::ElementArrayBuffer);
-    let ia = root.push(accessor(iv, mesh.triangles.len() * 3, Type::Scalar, ComponentType::U32, false, None, None));
+    let itype = if short { ComponentType::U16 } else { ComponentType::U32 };
+    let ia = root.push(accessor(iv, mesh.triangles.len() * 3, Type::Scalar, itype, false, None, None));
     pad4(&mut bin);
     root.buffers[0].byte_length = USize64(bin.len() as u64);
 
@@ -149,7 +205,19 @@ pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
         primitives: vec![primitive],
         weights: None,
     });
-    let node = root.push(json::Node { mesh: Some(m), name: Some("scene".into()), ..Default::default() });
+    let node = if options.quantize {
+        root.extensions_used.push("KHR_mesh_quantization".into());
+        root.extensions_required.push("KHR_mesh_quantization".into());
+        root.push(json::Node {
+            mesh: Some(m),
+            name: Some("scene".into()),
+            translation: Some(min),
+            scale: Some([step; 3]),
+            ..Default::default()
+        })
+    } else {
+        root.push(json::Node { mesh: Some(m), name: Some("scene".into()), ..Default::default() })
+    };
     let scene = root.push(json::Scene { extensions: None, extras: Default::default(), name: None, nodes: vec![node] });
     root.scene = Some(scene);
     root.asset = json::Asset { generator: Some(generator.to_string()), version: "2.0".into(), ..Default::default() };
@@ -168,6 +236,12 @@ pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
 
 /// Writes `mesh` as GLB to `path` atomically.
 pub fn write_glb(path: &Path, mesh: &TriMesh, generator: &str) -> Result<(), MeshWriteError> {
-    let bytes = encode_glb(mesh, generator).map_err(|problem| MeshWriteError::Unsupported { path: path.into(), problem })?;
+    write_glb_with(path, mesh, generator, GlbOptions::default())
+}
+
+/// [`write_glb`] with storage options.
+pub fn write_glb_with(path: &Path, mesh: &TriMesh, generator: &str, options: GlbOptions) -> Result<(), MeshWriteError> {
+    let bytes = encode_glb_with(mesh, generator, options)
+        .map_err(|problem| MeshWriteError::Unsupported { path: path.into(), problem })?;
     crate::atomic_write_bytes(path, &bytes).map_err(|source| MeshWriteError::Io { path: path.into(), source })
 }

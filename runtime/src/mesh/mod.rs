@@ -10,7 +10,9 @@ mod simplify;
 mod tri_mesh;
 mod triangle_distance;
 
-pub use glb::{MeshWriteError, encode_glb, write_glb, z_up_to_gltf};
+pub use glb::{
+    GlbOptions, MeshWriteError, encode_glb, encode_glb_with, quantization_step, write_glb, write_glb_with, z_up_to_gltf,
+};
 pub use marching_cubes::{MeshRangeError, TRUNCATION_MARGIN, marching_cubes};
 pub use mesh_sdf::{closest_point_on_triangle, mesh_to_tsdf};
 pub use ply::{encode_ply, write_ply};

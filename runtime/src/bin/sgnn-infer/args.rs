@@ -85,6 +85,10 @@ pub struct CompleteArgs {
     /// (1 = seen in the input, 0 = completed).
     #[arg(long)]
     pub attributes: bool,
+    /// GLB storage: `none` (float) or `quantize` (KHR_mesh_quantization, about half the size;
+    /// position error at most half of extent/65535).
+    #[arg(long, value_enum, default_value_t = CompressArg::None)]
+    pub compress: CompressArg,
     /// Simplify the mesh to at most N triangles (quadric error; open borders and the
     /// observed/completed boundary stay in place); the summary reports the geometric error
     /// against the unsimplified mesh.
@@ -190,6 +194,16 @@ pub enum LayoutArg {
     Scannet,
 }
 
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum CompressArg {
+    /// Float positions and normals, u32 indices.
+    #[default]
+    None,
+    /// KHR_mesh_quantization: 16-bit positions on the bounding box, 8-bit normals, 16-bit
+    /// indices where they fit.
+    Quantize,
+}
+
 #[derive(Clone, Copy, Debug, Default, ValueEnum)]
 pub enum ColorArg {
     /// No vertex colours.
@@ -209,6 +223,10 @@ pub struct MeshArgs {
     /// Vertex colours.
     #[arg(long, value_enum, default_value_t = ColorArg::None)]
     pub color: ColorArg,
+    /// GLB storage: `none` (float) or `quantize` (KHR_mesh_quantization, about half the size;
+    /// position error at most half of extent/65535).
+    #[arg(long, value_enum, default_value_t = CompressArg::None)]
+    pub compress: CompressArg,
     /// Simplify the mesh to at most N triangles (quadric error; open borders and the
     /// observed/completed boundary stay in place); the summary reports the geometric error
     /// against the unsimplified mesh.

@@ -14,7 +14,7 @@ use sgnn_runtime::tsdf::{read_tsdf, write_tsdf};
 
 use crate::args::CompleteArgs;
 use crate::fuse::{UpChoice, choose_up, layout, parse_intrinsics};
-use crate::mesh::{apply_budget, budget_row, extract, mesh_rows, write_mesh};
+use crate::mesh::{apply_budget, budget_row, extract, mesh_rows, write_mesh_with};
 use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress, spinner, write_summary};
 
 /// Output voxel size for scan folders when `--voxel-size` is not given, metres.
@@ -137,7 +137,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     };
     let seconds_mesh = t.elapsed().as_secs_f64();
     spin.set_message("writing");
-    write_mesh(&a.output, &ext, &mesh)?;
+    write_mesh_with(&a.output, &ext, &mesh, a.compress)?;
     if let Some(p) = &a.save_tsdf {
         let src = json!({ "input": source, "model": a.model.display().to_string(), "generator": crate::mesh::GENERATOR });
         write_tsdf(p, out_volume, src)?;

@@ -6,10 +6,10 @@ use std::time::Instant;
 use anyhow::Context;
 use serde_json::json;
 use sgnn_runtime::fusion::TsdfVolume;
-use sgnn_runtime::mesh::{SimplifyReport, TriMesh, marching_cubes, simplify_mesh, write_glb, write_ply};
+use sgnn_runtime::mesh::{GlbOptions, SimplifyReport, TriMesh, marching_cubes, simplify_mesh, write_glb_with, write_ply};
 use sgnn_runtime::tsdf::read_tsdf;
 
-use crate::args::{ColorArg, MeshArgs};
+use crate::args::{ColorArg, CompressArg, MeshArgs};
 use crate::report::{check_output, mib, peak_rss_bytes, print_rows, spinner, write_summary};
 
 pub const GENERATOR: &str = concat!("sgnn-infer ", env!("CARGO_PKG_VERSION"));
@@ -61,9 +61,17 @@ pub fn budget_row(r: &SimplifyReport, voxel: f32) -> (&'static str, String) {
 }
 
 pub fn write_mesh(path: &Path, ext: &str, mesh: &TriMesh) -> anyhow::Result<()> {
+    write_mesh_with(path, ext, mesh, CompressArg::None)
+}
+
+/// [`write_mesh`] with `--compress` (GLB only).
+pub fn write_mesh_with(path: &Path, ext: &str, mesh: &TriMesh, compress: CompressArg) -> anyhow::Result<()> {
     match ext {
+        "ply" if compress != CompressArg::None => {
+            anyhow::bail!("{}: --compress applies to .glb output", path.display())
+        }
         "ply" => write_ply(path, mesh)?,
-        _ => write_glb(path, mesh, GENERATOR)?,
+        _ => write_glb_with(path, mesh, GENERATOR, GlbOptions { quantize: compress == CompressArg::Quantize })?,
     }
     Ok(())
 }
@@ -95,7 +103,7 @@ pub fn run(a: MeshArgs, quiet: bool) -> anyhow::Result<()> {
     let (mesh, simplified) = apply_budget(mesh, a.max_triangles, voxel)?;
     let seconds_mesh = t.elapsed().as_secs_f64();
     spin.set_message("writing");
-    write_mesh(&a.output, &ext, &mesh)?;
+    write_mesh_with(&a.output, &ext, &mesh, a.compress)?;
     spin.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
     let peak = peak_rss_bytes();
