@@ -5,7 +5,7 @@ mod rigid;
 mod up_alignment;
 mod vec3;
 
-pub use intrinsics::{IntrinsicsError, PinholeIntrinsics};
+pub use intrinsics::{IntrinsicsError, MAX_RAY_ANGLE_DEG, PinholeIntrinsics};
 pub use rigid::{CameraToWorld, Rigid3, RigidError};
 pub use up_alignment::UpAlignment;
 pub use vec3::{Mat3, Vec3};
