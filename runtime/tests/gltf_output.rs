@@ -119,7 +119,8 @@ fn quantized_glb_is_valid_smaller_and_decodes_within_half_a_step() {
     let dir = Scratch::new("glb-quantized");
     let (plain, small) = (dir.path("plain.glb"), dir.path("quantized.glb"));
     std::fs::write(&plain, encode_glb(&mesh, "test").expect("glb")).expect("write");
-    std::fs::write(&small, encode_glb_with(&mesh, "test", GlbOptions { quantize: true }).expect("glb")).expect("write");
+    std::fs::write(&small, encode_glb_with(&mesh, "test", GlbOptions { quantize: true, meshopt: false }).expect("glb"))
+        .expect("write");
     assert_valid_gltf(&small);
     let (a, b) = (std::fs::metadata(&plain).expect("plain").len(), std::fs::metadata(&small).expect("small").len());
     assert!(b * 10 < a * 6, "quantised {b} bytes vs {a}");
@@ -143,4 +144,45 @@ fn quantized_glb_is_valid_smaller_and_decodes_within_half_a_step() {
         let err = (0..3).map(|k| (f64::from(g[k]) - q[k]).abs()).fold(0.0, f64::max);
         assert!(err <= 0.5 / 127.0 + 1e-6, "normal off by {err}");
     }
+}
+
+#[test]
+fn meshopt_glb_is_valid_smaller_still_and_decodes_to_the_quantized_mesh() {
+    use sgnn_runtime::mesh::{GlbOptions, encode_glb_with};
+    let params = FusionParams { voxel_size: 0.04, ..FusionParams::default() };
+    let mut fusion = Integrator::new(params, UpAlignment::NONE).expect("params");
+    let (room, k) = (demo_room(), demo_camera());
+    for pose in demo_trajectory(12) {
+        fusion.integrate(&room.render_depth(&k, &pose, 8.0), &k, &pose);
+    }
+    let mut mesh = marching_cubes(&fusion.into_volume()).expect("mesh");
+    mesh.scalars.push(("CONFIDENCE".into(), (0..mesh.positions.len()).map(|i| (i % 7) as f32 / 7.0).collect()));
+    let dir = Scratch::new("glb-meshopt");
+    let (q, m) = (dir.path("quantized.glb"), dir.path("meshopt.glb"));
+    std::fs::write(&q, encode_glb_with(&mesh, "test", GlbOptions { quantize: true, meshopt: false }).expect("glb"))
+        .expect("write");
+    std::fs::write(&m, encode_glb_with(&mesh, "test", GlbOptions { quantize: false, meshopt: true }).expect("glb"))
+        .expect("write");
+    assert_valid_gltf(&m);
+    let (a, b) = (std::fs::metadata(&q).expect("q").len(), std::fs::metadata(&m).expect("m").len());
+    assert!(b * 10 < a * 7, "meshopt {b} bytes vs quantised {a}");
+    let (Ok(jq), Ok(jm)) = (crate::support::read_gltf_independently(&q), crate::support::read_gltf_independently(&m)) else {
+        return;
+    };
+    let mut required: Vec<&str> = jm["extensionsRequired"].as_array().expect("list").iter().filter_map(|v| v.as_str()).collect();
+    required.sort_unstable();
+    assert_eq!(required, ["EXT_meshopt_compression", "KHR_mesh_quantization"]);
+    // Lossless on top of the quantisation: meshoptimizer's decoder gives the quantised vertices
+    // back (reordered for compression, so compared as sorted lists; to the reader's float
+    // arithmetic when it applies the node transform).
+    assert_eq!((&jm["vertices"], &jm["triangles"]), (&jq["vertices"], &jq["triangles"]));
+    let sorted = |j: &serde_json::Value| {
+        let v: Vec<f64> = j["positions"].as_array().expect("array").iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect();
+        let mut t: Vec<[f64; 3]> = v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        t.sort_by(|a, b| a.iter().zip(b).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
+        t
+    };
+    let (a, b) = (sorted(&jm), sorted(&jq));
+    let worst = a.iter().zip(&b).flat_map(|(p, q)| (0..3).map(move |k| (p[k] - q[k]).abs())).fold(0.0, f64::max);
+    assert!(a.len() == b.len() && worst < 1e-5, "decoded meshopt and quantised positions differ by {worst}");
 }

@@ -51,6 +51,10 @@ pub struct GlbOptions {
     /// the error is at most half a step of `extent / 65535` per axis), normals as normalised
     /// 8-bit integers, indices as 16 bits where the vertex count allows.
     pub quantize: bool,
+    /// `EXT_meshopt_compression` (also required) on top of the quantisation: every buffer view
+    /// compressed with meshoptimizer's vertex (version 0) and index (version 1) codecs, the
+    /// uncompressed layout kept as a fallback buffer without data. Implies `quantize`.
+    pub meshopt: bool,
 }
 
 /// The quantisation step of a quantised GLB of `mesh`, metres: the longest axis of its bounding
@@ -68,6 +72,14 @@ pub fn encode_glb(mesh: &TriMesh, generator: &str) -> Result<Vec<u8>, String> {
 
 /// [`encode_glb`] with storage options.
 pub fn encode_glb_with(mesh: &TriMesh, generator: &str, options: GlbOptions) -> Result<Vec<u8>, String> {
+    let options = GlbOptions { quantize: options.quantize || options.meshopt, ..options };
+    let reordered;
+    let mesh = if options.meshopt {
+        reordered = reorder_for_compression(mesh)?;
+        &reordered
+    } else {
+        mesh
+    };
     if mesh.positions.len() > u32::MAX as usize - 1 {
         return Err(format!("{} vertices exceed the u32 index range", mesh.positions.len()));
     }
@@ -173,7 +185,8 @@ pub fn encode_glb_with(mesh: &TriMesh, generator: &str, options: GlbOptions) -> 
             return Err(format!("attribute {name}: {} values for {} vertices", values.len(), mesh.positions.len()));
         }
         let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let sv = view(&mut root, &mut bin, &bytes, None, Target::ArrayBuffer);
+        // The meshopt vertex codec needs a stride.
+        let sv = view(&mut root, &mut bin, &bytes, options.meshopt.then_some(4), Target::ArrayBuffer);
         let sa = root.push(accessor(sv, values.len(), Type::Scalar, ComponentType::F32, false, None, None));
         attributes.insert(Checked::Valid(json::mesh::Semantic::Extras(name.clone())), sa);
     }
@@ -222,7 +235,13 @@ pub fn encode_glb_with(mesh: &TriMesh, generator: &str, options: GlbOptions) -> 
     root.scene = Some(scene);
     root.asset = json::Asset { generator: Some(generator.to_string()), version: "2.0".into(), ..Default::default() };
 
-    let mut json_bytes = json::serialize::to_vec(&root).map_err(|e| e.to_string())?;
+    let (mut json_bytes, bin) = if options.meshopt {
+        let value = serde_json::to_value(&root).map_err(|e| e.to_string())?;
+        let (value, packed) = meshopt_compress(value, &bin)?;
+        (serde_json::to_vec(&value).map_err(|e| e.to_string())?, packed)
+    } else {
+        (json::serialize::to_vec(&root).map_err(|e| e.to_string())?, bin)
+    };
     while json_bytes.len() % 4 != 0 {
         json_bytes.push(b' ');
     }
@@ -232,6 +251,89 @@ pub fn encode_glb_with(mesh: &TriMesh, generator: &str, options: GlbOptions) -> 
         bin: Some(Cow::Owned(bin)),
     };
     glb.to_vec().map_err(|e| e.to_string())
+}
+
+/// `mesh` with its triangles in vertex-cache order and its vertices in first-use order
+/// (meshoptimizer's `optimizeVertexCache` and `optimizeVertexFetch`), which is what makes the
+/// meshopt codecs compress well; the same surface, unused vertices dropped.
+fn reorder_for_compression(mesh: &TriMesh) -> Result<TriMesh, String> {
+    let n = mesh.positions.len();
+    let mut work = meshoptimizer_rs::Workspace::new(meshoptimizer_rs::Limits { max_bytes: usize::MAX, max_work: u64::MAX });
+    let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
+    let cached = meshoptimizer_rs::optimize_vertex_cache(&indices, n, &mut work).map_err(|e| e.to_string())?;
+    let remap = meshoptimizer_rs::optimize_vertex_fetch_remap(&cached, n, &mut work).map_err(|e| e.to_string())?;
+    let m = remap.vertex_count;
+    let mut order = vec![0usize; m];
+    for (old, &new) in remap.remap.iter().enumerate() {
+        if (new as usize) < m {
+            order[new as usize] = old;
+        }
+    }
+    let pick = |v: &[[f32; 3]]| order.iter().map(|&i| v[i]).collect::<Vec<_>>();
+    Ok(TriMesh {
+        positions: pick(&mesh.positions),
+        normals: pick(&mesh.normals),
+        colors: mesh.colors.as_ref().map(|c| order.iter().map(|&i| c[i]).collect()),
+        triangles: cached.chunks_exact(3).map(|t| [t[0], t[1], t[2]].map(|i| remap.remap[i as usize])).collect(),
+        scalars: mesh.scalars.iter().map(|(k, v)| (k.clone(), order.iter().map(|&i| v[i]).collect())).collect(),
+    })
+}
+
+/// Compresses every buffer view of a one-buffer glTF with `EXT_meshopt_compression`: the new
+/// buffer 0 holds the compressed streams, buffer 1 is the fallback (the uncompressed layout,
+/// without data) that the views now point into.
+fn meshopt_compress(mut root: serde_json::Value, bin: &[u8]) -> Result<(serde_json::Value, Vec<u8>), String> {
+    use meshoptimizer_rs::codec::{IndexEncoding, VertexEncoding, encode_index_buffer_generic, encode_vertex_buffer};
+    const EXT: &str = "EXT_meshopt_compression";
+    let mut work = meshoptimizer_rs::Workspace::new(meshoptimizer_rs::Limits { max_bytes: usize::MAX, max_work: u64::MAX });
+    let index_type: std::collections::HashMap<u64, u64> = root["accessors"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|x| Some((x["bufferView"].as_u64()?, x["componentType"].as_u64()?))).collect())
+        .unwrap_or_default();
+    let mut packed: Vec<u8> = Vec::new();
+    let views = root["bufferViews"].as_array_mut().ok_or("no buffer views")?;
+    for (i, v) in views.iter_mut().enumerate() {
+        let off = v["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let len = v["byteLength"].as_u64().ok_or("a view without a length")? as usize;
+        let data = bin.get(off..off + len).ok_or("a view outside the buffer")?;
+        let (encoded, stride, count, mode) = if v["target"].as_u64() == Some(34963) {
+            let e = IndexEncoding::new(1).map_err(|e| e.to_string())?;
+            match index_type.get(&(i as u64)) {
+                Some(5123) => {
+                    let idx: Vec<u16> = data.chunks_exact(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect();
+                    (encode_index_buffer_generic(&idx, e, &mut work).map_err(|e| e.to_string())?, 2, idx.len(), "TRIANGLES")
+                }
+                _ => {
+                    let idx: Vec<u32> = data.chunks_exact(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+                    (encode_index_buffer_generic(&idx, e, &mut work).map_err(|e| e.to_string())?, 4, idx.len(), "TRIANGLES")
+                }
+            }
+        } else {
+            let stride = v["byteStride"].as_u64().ok_or("an attribute view without a stride")? as usize;
+            let count = len / stride.max(1);
+            let e = VertexEncoding::new(0, 0).map_err(|e| e.to_string())?;
+            (encode_vertex_buffer(data, count, stride, e, &mut work).map_err(|e| e.to_string())?, stride, count, "ATTRIBUTES")
+        };
+        pad4(&mut packed);
+        let at = packed.len();
+        packed.extend_from_slice(&encoded);
+        v["buffer"] = 1.into();
+        v["extensions"] = serde_json::json!({ EXT: {
+            "buffer": 0, "byteOffset": at, "byteLength": encoded.len(), "byteStride": stride, "count": count, "mode": mode,
+        }});
+    }
+    pad4(&mut packed);
+    root["buffers"] = serde_json::json!([
+        { "byteLength": packed.len() },
+        { "byteLength": bin.len(), "extensions": { EXT: { "fallback": true } } },
+    ]);
+    for key in ["extensionsUsed", "extensionsRequired"] {
+        let list = root[key].as_array_mut().map(std::mem::take).unwrap_or_default();
+        let mut list: Vec<serde_json::Value> = list;
+        list.push(EXT.into());
+        root[key] = serde_json::Value::Array(list);
+    }
+    Ok((root, packed))
 }
 
 /// Writes `mesh` as GLB to `path` atomically.

@@ -85,8 +85,9 @@ pub struct CompleteArgs {
     /// (1 = seen in the input, 0 = completed).
     #[arg(long)]
     pub attributes: bool,
-    /// GLB storage: `none` (float) or `quantize` (KHR_mesh_quantization, about half the size;
-    /// position error at most half of extent/65535).
+    /// GLB storage: `none` (float), `quantize` (KHR_mesh_quantization; position error at most
+    /// half of extent/65535) or `meshopt` (the quantisation, compressed with
+    /// EXT_meshopt_compression).
     #[arg(long, value_enum, default_value_t = CompressArg::None)]
     pub compress: CompressArg,
     /// Simplify the mesh to at most N triangles (quadric error; open borders and the
@@ -202,6 +203,9 @@ pub enum CompressArg {
     /// KHR_mesh_quantization: 16-bit positions on the bounding box, 8-bit normals, 16-bit
     /// indices where they fit.
     Quantize,
+    /// The quantisation plus EXT_meshopt_compression (meshoptimizer's codecs; three.js,
+    /// Babylon.js and glTF-Transform decode it).
+    Meshopt,
 }
 
 #[derive(Clone, Copy, Debug, Default, ValueEnum)]
@@ -223,8 +227,9 @@ pub struct MeshArgs {
     /// Vertex colours.
     #[arg(long, value_enum, default_value_t = ColorArg::None)]
     pub color: ColorArg,
-    /// GLB storage: `none` (float) or `quantize` (KHR_mesh_quantization, about half the size;
-    /// position error at most half of extent/65535).
+    /// GLB storage: `none` (float), `quantize` (KHR_mesh_quantization; position error at most
+    /// half of extent/65535) or `meshopt` (the quantisation, compressed with
+    /// EXT_meshopt_compression).
     #[arg(long, value_enum, default_value_t = CompressArg::None)]
     pub compress: CompressArg,
     /// Simplify the mesh to at most N triangles (quadric error; open borders and the

@@ -71,7 +71,12 @@ pub fn write_mesh_with(path: &Path, ext: &str, mesh: &TriMesh, compress: Compres
             anyhow::bail!("{}: --compress applies to .glb output", path.display())
         }
         "ply" => write_ply(path, mesh)?,
-        _ => write_glb_with(path, mesh, GENERATOR, GlbOptions { quantize: compress == CompressArg::Quantize })?,
+        _ => write_glb_with(
+            path,
+            mesh,
+            GENERATOR,
+            GlbOptions { quantize: compress == CompressArg::Quantize, meshopt: compress == CompressArg::Meshopt },
+        )?,
     }
     Ok(())
 }
