@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Copies what a training run needs to resume — config.json, data.json, latest.json, the newest
+# checkpoint and metrics.jsonl (gzipped) — from RUN to DEST (e.g. a folder in this repository,
+# so that a long run survives a fresh machine). Restore with scripts/restore_run.sh DEST RUN,
+# then `sgnn train … -o RUN --resume` on the same data (data.json's fingerprint is checked).
+#
+# Usage:  scripts/save_run.sh RUN DEST
+set -euo pipefail
+run=${1:?usage: save_run.sh RUN DEST}
+dest=${2:?usage: save_run.sh RUN DEST}
+latest=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['checkpoint'])" "$run/latest.json")
+tmp=$(mktemp -d "${dest%/}.XXXXXX")
+mkdir -p "$tmp/checkpoints"
+cp "$run/config.json" "$run/data.json" "$run/latest.json" "$tmp/"
+cp -r "$run/checkpoints/$latest" "$tmp/checkpoints/"
+gzip -9 -c "$run/metrics.jsonl" > "$tmp/metrics.jsonl.gz"
+[ -f "$run/curves.png" ] && cp "$run/curves.png" "$tmp/"
+rm -rf "$dest" && mv "$tmp" "$dest"
+echo "saved $run at $latest to $dest ($(du -sh "$dest" | cut -f1))"
