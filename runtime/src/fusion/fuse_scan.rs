@@ -92,6 +92,7 @@ pub fn fuse_scan_multi(
         return Err(FuseScanError::NoFrames { selection: *selection, available: scan.frames.len() });
     }
     progress.set_length(chosen.len() as u64);
+    let shared = integrators.len() > 1 && integrators.windows(2).all(|w| w[0].shares_preparation(&w[1]));
     let mut seconds_load = 0.0;
     let mut seconds_integrate = vec![0.0; integrators.len()];
     for batch in chosen.chunks(DECODE_BATCH) {
@@ -99,9 +100,22 @@ pub fn fuse_scan_multi(
         let images = batch.par_iter().map(|&i| scan.load_depth(&scan.frames[i])).collect::<Result<Vec<_>, _>>()?;
         seconds_load += t.elapsed().as_secs_f64();
         for (&i, image) in batch.iter().zip(&images) {
+            // Volumes that differ only in voxel size or truncation share one preparation of the
+            // frame (depth filtering, point-to-plane factors): the same integration, done once.
+            let prepared = shared.then(|| {
+                let t = Instant::now();
+                let f = integrators[0].prepare(image, &scan.intrinsics);
+                let dt = t.elapsed().as_secs_f64();
+                integrators[0].count_preparation(dt);
+                seconds_integrate[0] += dt;
+                f
+            });
             for (integrator, seconds) in integrators.iter_mut().zip(&mut seconds_integrate) {
                 let t = Instant::now();
-                integrator.integrate(image, &scan.intrinsics, &scan.frames[i].pose);
+                match &prepared {
+                    Some(frame) => integrator.integrate_prepared(frame, &scan.frames[i].pose),
+                    None => integrator.integrate(image, &scan.intrinsics, &scan.frames[i].pose),
+                }
                 *seconds += t.elapsed().as_secs_f64();
                 if integrator.out_of_range_blocks() > 0 {
                     let voxel_size = integrator.params().voxel_size;

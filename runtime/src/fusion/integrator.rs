@@ -129,8 +129,10 @@ impl VoxelToCamera {
 }
 
 /// One frame prepared for integration: depths filtered to the valid range, and an 8×8-tile
-/// minimum for whole-block free-space tests.
-struct PreparedFrame {
+/// minimum for whole-block free-space tests. It depends only on the depth range and the
+/// point-to-plane setting, so volumes of other voxel sizes can share it
+/// ([`Integrator::prepare`], [`Integrator::integrate_prepared`]).
+pub struct PreparedFrame {
     width: usize,
     height: usize,
     depth: Vec<f32>,
@@ -310,9 +312,34 @@ impl Integrator {
     /// Integrates one depth frame (metres, 0 = invalid) seen from `pose` through `k`.
     /// The image size must match `k` (the scan readers check it).
     pub fn integrate(&mut self, image: &DepthImage, k: &PinholeIntrinsics, pose: &CameraToWorld) {
-        let p = self.params;
         let t0 = std::time::Instant::now();
-        let frame = PreparedFrame::new(image, k, &p);
+        let frame = self.prepare(image, k);
+        self.timings.prepare += t0.elapsed().as_secs_f64();
+        self.integrate_prepared(&frame, pose);
+    }
+
+    /// Prepares a frame for [`Integrator::integrate_prepared`] (the work that does not depend
+    /// on the voxel size or truncation).
+    pub fn prepare(&self, image: &DepthImage, k: &PinholeIntrinsics) -> PreparedFrame {
+        PreparedFrame::new(image, k, &self.params)
+    }
+
+    /// Adds `seconds` of frame preparation done elsewhere for this volume to its timings.
+    pub fn count_preparation(&mut self, seconds: f64) {
+        self.timings.prepare += seconds;
+    }
+
+    /// True if frames prepared by `other` integrate here exactly as our own would (the same
+    /// depth range and point-to-plane setting).
+    pub fn shares_preparation(&self, other: &Integrator) -> bool {
+        let (a, b) = (&self.params, &other.params);
+        a.depth_min == b.depth_min && a.depth_max == b.depth_max && a.point_to_plane == b.point_to_plane
+    }
+
+    /// Integrates a prepared frame seen from `pose` (its preparation's time is not counted
+    /// here; [`Integrator::integrate`] counts it).
+    pub fn integrate_prepared(&mut self, frame: &PreparedFrame, pose: &CameraToWorld) {
+        let p = self.params;
         let t1 = std::time::Instant::now();
         let vs = p.voxel_size;
         let tau_m = p.truncation_voxels * vs;
@@ -331,12 +358,12 @@ impl Integrator {
         };
 
         let dropped = AtomicU64::new(0);
-        let band_keys = collect_band_keys(&frame, tau_m, BLOCK_SIZE as f32 * vs, &to_block, &dropped);
+        let band_keys = collect_band_keys(frame, tau_m, BLOCK_SIZE as f32 * vs, &to_block, &dropped);
         let t2 = std::time::Instant::now();
         let carve_keys = if p.carve_free_space {
             let near = p.depth_min;
             let segment = |d: f32| (d - tau_m > near).then_some((near, d - tau_m));
-            collect_keys(&frame, p.carve_ray_stride as usize, segment, &to_block, &dropped)
+            collect_keys(frame, p.carve_ray_stride as usize, segment, &to_block, &dropped)
         } else {
             Vec::new()
         };
@@ -354,8 +381,7 @@ impl Integrator {
             self.volume.blocks_mut()[bi].carve_stamp = stamp;
         }
 
-        let ctx =
-            FrameContext { frame: &frame, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
+        let ctx = FrameContext { frame, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
         self.volume.blocks_mut().par_iter_mut().filter(|b| b.stamp == stamp || b.carve_stamp == stamp).for_each(|block| {
             if block.stamp == stamp {
                 ctx.integrate_band(block);
@@ -368,7 +394,6 @@ impl Integrator {
         self.out_of_range += dropped.into_inner();
         let t4 = std::time::Instant::now();
         let tm = &mut self.timings;
-        tm.prepare += (t1 - t0).as_secs_f64();
         tm.allocate_band += (t2 - t1).as_secs_f64();
         tm.allocate_free += (t3 - t2).as_secs_f64();
         tm.update += (t4 - t3).as_secs_f64();
