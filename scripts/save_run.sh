@@ -13,7 +13,8 @@ tmp=$(mktemp -d "${dest%/}.XXXXXX")
 mkdir -p "$tmp/checkpoints"
 cp "$run/config.json" "$run/data.json" "$run/latest.json" "$tmp/"
 cp -r "$run/checkpoints/$latest" "$tmp/checkpoints/"
-gzip -9 -c "$run/metrics.jsonl" > "$tmp/metrics.jsonl.gz"
+# The run may still be writing: keep a snapshot of whole lines only.
+python3 -c "import sys; d=open(sys.argv[1],'rb').read(); sys.stdout.buffer.write(d[:d.rfind(b'\\n')+1])" "$run/metrics.jsonl" | gzip -9 > "$tmp/metrics.jsonl.gz"
 [ -f "$run/curves.png" ] && cp "$run/curves.png" "$tmp/"
 rm -rf "$dest" && mv "$tmp" "$dest"
 echo "saved $run at $latest to $dest ($(du -sh "$dest" | cut -f1))"
