@@ -109,13 +109,7 @@ fn ply_header_and_payload() {
 #[test]
 fn quantized_glb_is_valid_smaller_and_decodes_within_half_a_step() {
     use sgnn_runtime::mesh::{GlbOptions, encode_glb, encode_glb_with, quantization_step};
-    let params = FusionParams { voxel_size: 0.04, ..FusionParams::default() };
-    let mut fusion = Integrator::new(params, UpAlignment::NONE).expect("params");
-    let (room, k) = (demo_room(), demo_camera());
-    for pose in demo_trajectory(12) {
-        fusion.integrate(&room.render_depth(&k, &pose, 8.0), &k, &pose);
-    }
-    let mesh = marching_cubes(&fusion.into_volume()).expect("mesh");
+    let mesh = demo_room_mesh();
     let dir = Scratch::new("glb-quantized");
     let (plain, small) = (dir.path("plain.glb"), dir.path("quantized.glb"));
     std::fs::write(&plain, encode_glb(&mesh, "test").expect("glb")).expect("write");
@@ -149,13 +143,7 @@ fn quantized_glb_is_valid_smaller_and_decodes_within_half_a_step() {
 #[test]
 fn meshopt_glb_is_valid_smaller_still_and_decodes_to_the_quantized_mesh() {
     use sgnn_runtime::mesh::{GlbOptions, encode_glb_with};
-    let params = FusionParams { voxel_size: 0.04, ..FusionParams::default() };
-    let mut fusion = Integrator::new(params, UpAlignment::NONE).expect("params");
-    let (room, k) = (demo_room(), demo_camera());
-    for pose in demo_trajectory(12) {
-        fusion.integrate(&room.render_depth(&k, &pose, 8.0), &k, &pose);
-    }
-    let mut mesh = marching_cubes(&fusion.into_volume()).expect("mesh");
+    let mut mesh = demo_room_mesh();
     mesh.scalars.push(("CONFIDENCE".into(), (0..mesh.positions.len()).map(|i| (i % 7) as f32 / 7.0).collect()));
     let dir = Scratch::new("glb-meshopt");
     let (q, m) = (dir.path("quantized.glb"), dir.path("meshopt.glb"));
@@ -185,4 +173,15 @@ fn meshopt_glb_is_valid_smaller_still_and_decodes_to_the_quantized_mesh() {
     let (a, b) = (sorted(&jm), sorted(&jq));
     let worst = a.iter().zip(&b).flat_map(|(p, q)| (0..3).map(move |k| (p[k] - q[k]).abs())).fold(0.0, f64::max);
     assert!(a.len() == b.len() && worst < 1e-5, "decoded meshopt and quantised positions differ by {worst}");
+}
+
+/// The demo room fused from 12 frames at 4 cm and meshed (for the compressed-GLB tests).
+fn demo_room_mesh() -> TriMesh {
+    let params = FusionParams { voxel_size: 0.04, ..FusionParams::default() };
+    let mut fusion = Integrator::new(params, UpAlignment::NONE).expect("params");
+    let (room, k) = (demo_room(), demo_camera());
+    for pose in demo_trajectory(12) {
+        fusion.integrate(&room.render_depth(&k, &pose, 8.0), &k, &pose);
+    }
+    marching_cubes(&fusion.into_volume()).expect("mesh")
 }

@@ -29,6 +29,18 @@ pub struct FreeSpaceGrid {
     pub data: Vec<f32>,
 }
 
+/// Counts one voxel of `cell`: known-empty voxels in `empty`, every observed one in `seen`.
+fn count(empty: &mut [u32], seen: &mut [u32], cell: usize, state: KnownState) {
+    match state {
+        KnownState::KnownEmpty => {
+            empty[cell] += 1;
+            seen[cell] += 1;
+        }
+        KnownState::NearSurface => seen[cell] += 1,
+        KnownState::Unobserved => {}
+    }
+}
+
 impl FreeSpaceGrid {
     fn cells(dims: [usize; 3]) -> usize {
         dims[0] * dims[1] * dims[2]
@@ -53,14 +65,7 @@ impl FreeSpaceGrid {
             for y in 0..dims[1] * s {
                 for z in 0..dims[2] * s {
                     let cell = ((x / s) * dims[1] + y / s) * dims[2] + z / s;
-                    match state([x as i32, y as i32, z as i32]) {
-                        KnownState::KnownEmpty => {
-                            empty[cell] += 1;
-                            seen[cell] += 1;
-                        }
-                        KnownState::NearSurface => seen[cell] += 1,
-                        KnownState::Unobserved => {}
-                    }
+                    count(&mut empty, &mut seen, cell, state([x as i32, y as i32, z as i32]));
                 }
             }
         }
@@ -88,14 +93,7 @@ impl FreeSpaceGrid {
                     continue;
                 }
                 let cell = ((l[0] as usize / s) * dims[1] + l[1] as usize / s) * dims[2] + l[2] as usize / s;
-                match state {
-                    KnownState::KnownEmpty => {
-                        empty[cell] += 1;
-                        seen[cell] += 1;
-                    }
-                    KnownState::NearSurface => seen[cell] += 1,
-                    KnownState::Unobserved => {}
-                }
+                count(&mut empty, &mut seen, cell, state);
             }
         }
         Self::from_counts(dims, s, &empty, &seen)
