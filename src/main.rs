@@ -106,6 +106,10 @@ enum Command {
         /// Override the bundle's occupancy threshold on the logit.
         #[arg(long, requires = "model", allow_negative_numbers = true)]
         occupancy_threshold: Option<f32>,
+        /// Also score the model under a completion rule of `sgnn-infer complete --keep`
+        /// (`gap:M` or `reach:M`; methods `sgnn-RULE` and `blended-RULE`); repeatable.
+        #[arg(long, value_parser = parse_rule)]
+        rule: Vec<sgnn::runtime::bundle::CompletionRule>,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -275,6 +279,14 @@ fn split_scenes(data: &std::path::Path, split: &str) -> anyhow::Result<Vec<PathB
     Ok(v)
 }
 
+fn parse_rule(text: &str) -> Result<sgnn::runtime::bundle::CompletionRule, String> {
+    match sgnn::runtime::bundle::CompletionRule::parse(text) {
+        Ok(Some(rule)) => Ok(rule),
+        Ok(None) => Err("`all` is the model itself (always scored as `sgnn`); give gap:M or reach:M".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 fn parse_resolution(s: &str) -> anyhow::Result<[u32; 2]> {
     let parts: Vec<u32> = s
         .split('x')
@@ -372,7 +384,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Eval { model, checkpoint, data, split, real, renders, poisson, poisson_depth, occupancy_threshold, output } => {
+        Command::Eval {
+            model,
+            checkpoint,
+            data,
+            split,
+            real,
+            renders,
+            poisson,
+            poisson_depth,
+            occupancy_threshold,
+            rule,
+            output,
+        } => {
             let t0 = std::time::Instant::now();
             let mut bundle = model.as_deref().map(sgnn::runtime::bundle::Bundle::load).transpose()?;
             if let (Some(b), Some(t)) = (&mut bundle, occupancy_threshold) {
@@ -408,8 +432,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 bar.set_message(name.clone());
                 let render = (i < renders).then(|| output.join("renders").join(format!("{name}.png")));
                 let work = output.join("work");
-                let r =
-                    sgnn::eval::evaluate_scene(&completer, d, render.as_deref(), baseline.as_ref().map(|b| (b, work.as_path())))?;
+                let r = sgnn::eval::evaluate_scene(
+                    &completer,
+                    d,
+                    render.as_deref(),
+                    baseline.as_ref().map(|b| (b, work.as_path())),
+                    &rule,
+                )?;
                 let p = output.join("scenes").join(format!("{name}.json"));
                 sgnn::runtime::atomic_write_bytes(&p, serde_json::to_string_pretty(&r)?.as_bytes())
                     .with_context(|| p.display().to_string())?;
@@ -439,6 +468,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 "real": real.iter().map(|r| r.display().to_string()).collect::<Vec<_>>(),
                 "poisson": baseline.is_some(),
                 "occupancy_logit_threshold": threshold,
+                "rules": rule.iter().map(|r| r.to_string()).collect::<Vec<_>>(),
                 "seconds": seconds,
                 "scenes": results
             });

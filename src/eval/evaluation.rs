@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use sgnn_runtime::bundle::{Bundle, blend_completion, complete_volume, predicted_volume, scene_input};
+use sgnn_runtime::bundle::{Bundle, CompletionRule, blend_completion, complete_volume, predicted_volume, scene_input};
 
 use crate::model::Sgnn;
 use sgnn_runtime::fusion::{BLOCK_SIZE, TsdfVolume};
@@ -219,12 +219,15 @@ impl SceneData {
 /// Evaluates a model on the scene folder `dir` (`input.tsdf`, `target.tsdf`, optional
 /// `gt.tsdf`) against the input scan (and Poisson, if given) as baselines, and the blended
 /// output (`blended`: the input's own values wherever it observed, the model's only where it
-/// did not, as `sgnn-infer complete` writes); writes a render to `render` if given.
+/// did not, as `sgnn-infer complete` writes); writes a render to `render` if given. Each of
+/// `rules` also scores the model and the blend with that [`CompletionRule`] applied, as methods
+/// `sgnn-RULE` and `blended-RULE` (e.g. `sgnn-gap:2`).
 pub fn evaluate_scene(
     completer: &Completer<'_>,
     dir: &Path,
     render: Option<&Path>,
     poisson: Option<(&PoissonBaseline, &Path)>,
+    rules: &[CompletionRule],
 ) -> Result<SceneEval, EvalError> {
     let scene = SceneData::load(dir)?;
     let tau = completer.truncation();
@@ -237,6 +240,15 @@ pub fn evaluate_scene(
     blend_completion(&mut blended, &pred).map_err(|e| scene.err(e.to_string()))?;
     let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
     scene.score("blended", &blended, Some(&mb), tau, &mut out);
+    for rule in rules {
+        let (kept, _) = rule.apply(&pred, &scene.input, &Default::default()).map_err(|e| scene.err(e.to_string()))?;
+        let mk = marching_cubes(&kept).map_err(|e| scene.err(e.to_string()))?;
+        scene.score(&format!("sgnn-{rule}"), &kept, Some(&mk), tau, &mut out);
+        let mut blended = scene.input.clone();
+        blend_completion(&mut blended, &kept).map_err(|e| scene.err(e.to_string()))?;
+        let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
+        scene.score(&format!("blended-{rule}"), &blended, Some(&mb), tau, &mut out);
+    }
     scene.score_surface("target", Some(mt), &mut out);
     if let Some((p, work)) = poisson {
         let (m, v) = p.run(mi, *scene.input.grid(), tau, scene.lo, scene.hi, work).map_err(|e| scene.err(e))?;

@@ -7,6 +7,7 @@ mod blend;
 mod bundle;
 mod chunked;
 mod completion;
+mod completion_rule;
 mod dense_stage;
 mod executor;
 mod free_space;
@@ -21,6 +22,9 @@ pub use chunked::{chunk_layout, complete_volume_chunked};
 pub use completion::{
     CompleteError, Completion, SceneInput, SurfaceAreas, annotate_mesh, complete_volume, input_surface_areas, predicted_volume,
     scene_input, surface_areas,
+};
+pub use completion_rule::{
+    CompletionRule, CompletionRuleError, LINE_DIRECTIONS, MAX_RULE_VOXELS, RULE_BYTES_PER_VOXEL, RuleKind, RuleStats,
 };
 pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};

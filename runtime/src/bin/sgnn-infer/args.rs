@@ -81,6 +81,13 @@ pub struct CompleteArgs {
     /// machine's memory). A scene that needs more ends with an error naming what was too big.
     #[arg(long, value_name = "SIZE", value_parser = parse_budget)]
     pub max_memory: Option<sgnn_runtime::MemoryBudget>,
+    /// Which completed geometry to keep: `all` the network predicts, or a rule applied after
+    /// the network that keeps only what fills what the cameras missed: `gap:M` (unobserved
+    /// space between two observations at most M metres apart along a line) or `reach:M`
+    /// (unobserved space within M metres of seen free space with nothing observed in between).
+    /// Both drop geometry past walls and behind observed surfaces.
+    #[arg(long, value_name = "RULE", default_value = DEFAULT_KEEP, value_parser = parse_keep)]
+    pub keep: KeepArg,
     /// Add per-vertex glTF attributes `_CONFIDENCE` (occupancy probability) and `_OBSERVED`
     /// (1 = seen in the input, 0 = completed).
     #[arg(long)]
@@ -283,6 +290,17 @@ pub struct DemoArgs {
     /// With --model: the occupancy threshold on the logit (default: the bundle's).
     #[arg(long, requires = "model", allow_negative_numbers = true)]
     pub occupancy_threshold: Option<f32>,
+}
+
+/// The default of `complete --keep`.
+pub const DEFAULT_KEEP: &str = "all";
+
+/// A completion rule, or none (`all`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KeepArg(pub Option<sgnn_runtime::bundle::CompletionRule>);
+
+fn parse_keep(text: &str) -> Result<KeepArg, String> {
+    sgnn_runtime::bundle::CompletionRule::parse(text).map(KeepArg).map_err(|e| e.to_string())
 }
 
 fn parse_budget(text: &str) -> Result<sgnn_runtime::MemoryBudget, String> {

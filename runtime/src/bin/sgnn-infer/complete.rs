@@ -95,11 +95,19 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let seconds_input = t.elapsed().as_secs_f64();
     let spin = spinner(quiet, "completing");
     let t = Instant::now();
-    let done = match a.chunk {
+    let mut done = match a.chunk {
         Some(c) => complete_volume_chunked(&bundle, &input, c),
         None => complete_volume(&bundle, &input),
     }
     .with_context(|| format!("completing {}", a.input.display()))?;
+    let rule = match a.keep.0 {
+        Some(rule) => {
+            let (kept, stats) = rule.apply(&done.volume, &input, &bundle.budget).context("--keep")?;
+            done.volume = kept;
+            Some((rule, stats))
+        }
+        None => None,
+    };
     let seconds_complete = t.elapsed().as_secs_f64();
     anyhow::ensure!(
         done.volume.stats().fused_voxels > 0,
@@ -176,6 +184,16 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         ),
         ("predicted", format!("{surface} voxels at full resolution")),
     ];
+    rows.push((
+        "kept",
+        match &rule {
+            Some((rule, g)) => format!(
+                "completion under the rule {rule}: {} of {} predicted voxels in unobserved space removed",
+                g.removed, g.unobserved_predicted
+            ),
+            None => "all the network predicts (--keep all)".into(),
+        },
+    ));
     if let Some(b) = &blend {
         rows.push((
             "blend",
@@ -229,6 +247,8 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "occupancy_logit_threshold": m.occupancy_logit_threshold,
             "levels": r.levels.iter().map(|l| json!({"level": l.level, "candidates": l.set.len()})).collect::<Vec<_>>(),
             "predicted_voxels": surface,
+            "keep": rule.as_ref().map_or("all".to_string(), |(r, _)| r.to_string()),
+            "rule_removed_voxels": rule.as_ref().map(|(_, g)| g.removed),
             "triangles": mesh.triangle_count(),
             "simplified": simplified,
             "observed_area_m2": areas.observed_m2,

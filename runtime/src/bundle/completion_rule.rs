@@ -1,0 +1,496 @@
+//! Rules applied after the network that keep its completion only where it fills what the
+//! cameras missed, never where it would continue past what they saw.
+//!
+//! Both rules look along the 13 line directions of the voxel grid (3 axes, 6 face diagonals,
+//! 4 body diagonals) through a predicted voxel the input did not observe ("observed" is anything
+//! the input holds: a fused distance, also behind a surface, or carved free space):
+//!
+//! - **gap** (`gap:M`): the voxel is kept if, along some line, the run of unobserved voxels
+//!   through it ends in an observation on both sides, the two at most `M` apart. The floor under
+//!   a table is bridged (observed floor on both sides), a hole in a wall behind a chair is; a
+//!   floor sheet continued past the walls or a shell behind an observed wall is not (for a convex
+//!   observed region no line through an outside point enters it on both sides).
+//! - **reach** (`reach:M`): the voxel is kept if, along some half-line, the first observed voxel
+//!   is seen free space (carved, or a distance above 1 voxel) at most `M` away: it could have
+//!   been seen from where the cameras saw empty space, nothing observed in between. Space behind
+//!   an observed surface (shells behind walls, floors past them, the inside of furniture) is
+//!   not reachable, since every line from it to the room crosses the surface; an unseen room
+//!   corner or the floor under a table is.
+//!
+//! The rules only remove, and only in unobserved space; they are switchable
+//! (`sgnn-infer complete --keep`), and `sgnn eval --rule` measures them beside the raw network.
+//!
+//! # Grid
+//! Voxel indices are the input's (`index · voxel_size` metres); lines run inside the bounding
+//! box of the predicted voxels, and a line that leaves the box ends without an observation.
+
+use crate::fusion::{BLOCK_SIZE, BLOCK_VOXELS, KnownState, TsdfVolume, VoxelValue, voxel_of};
+
+/// The 13 line directions of the voxel grid (`[dx, dy, dz]`), each the lexicographically positive
+/// one of its ± pair in `(z, y, x)` order, so a sweep in increasing `(z, y, x)` meets `v − d`
+/// before `v`.
+pub const LINE_DIRECTIONS: [[i32; 3]; 13] = [
+    [1, 0, 0],
+    [-1, 1, 0],
+    [0, 1, 0],
+    [1, 1, 0],
+    [-1, -1, 1],
+    [0, -1, 1],
+    [1, -1, 1],
+    [-1, 0, 1],
+    [0, 0, 1],
+    [1, 0, 1],
+    [-1, 1, 1],
+    [0, 1, 1],
+    [1, 1, 1],
+];
+
+/// Bytes per voxel of the bounding box the sweeps take (two `u16` run lengths, the input's
+/// state and the kept flag).
+pub const RULE_BYTES_PER_VOXEL: u64 = 6;
+
+/// The longest distance a rule accepts, voxels (run lengths are stored as `u16`).
+pub const MAX_RULE_VOXELS: f32 = 4096.0;
+
+/// Why a completion rule could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum CompletionRuleError {
+    /// The text is not a rule.
+    #[error("expected `all`, `gap:METRES` or `reach:METRES`, got `{0}`")]
+    Parse(String),
+    /// The distance is not a usable length.
+    #[error("the rule's distance must be a positive length of 1 to {MAX_RULE_VOXELS} voxels, got {0} voxels")]
+    Limit(f32),
+    /// The two volumes are on different grids.
+    #[error("the prediction has {0} m voxels, the input {1} m")]
+    Grids(f32, f32),
+    /// The bounding box does not fit the memory budget.
+    #[error(transparent)]
+    Budget(#[from] crate::BudgetError),
+}
+
+/// What a completion rule removed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct RuleStats {
+    /// Predicted voxels in space the input did not observe.
+    pub unobserved_predicted: usize,
+    /// Of those, the voxels removed.
+    pub removed: usize,
+}
+
+/// Which completion a rule keeps (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RuleKind {
+    /// Between two observations at most the distance apart along a line.
+    Gap,
+    /// Within the distance of seen free space along a half-line through unobserved voxels.
+    Reach,
+}
+
+/// A rule with its distance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CompletionRule {
+    /// Which rule.
+    pub kind: RuleKind,
+    /// Its distance, metres.
+    pub metres: f32,
+}
+
+impl std::fmt::Display for CompletionRule {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let k = match self.kind {
+            RuleKind::Gap => "gap",
+            RuleKind::Reach => "reach",
+        };
+        write!(f, "{k}:{}", self.metres)
+    }
+}
+
+impl CompletionRule {
+    /// Parses `gap:M` or `reach:M` (metres); `all` (no rule) is `None`.
+    pub fn parse(text: &str) -> Result<Option<CompletionRule>, CompletionRuleError> {
+        if text == "all" {
+            return Ok(None);
+        }
+        let bad = || CompletionRuleError::Parse(text.into());
+        let (k, m) = text.split_once(':').ok_or_else(bad)?;
+        let kind = match k {
+            "gap" => RuleKind::Gap,
+            "reach" => RuleKind::Reach,
+            _ => return Err(bad()),
+        };
+        let metres: f32 = m.parse().map_err(|_| bad())?;
+        if !(metres.is_finite() && metres > 0.0) {
+            return Err(bad());
+        }
+        Ok(Some(CompletionRule { kind, metres }))
+    }
+
+    /// The distance in voxels of `voxel_size` metres, checked.
+    fn voxels(&self, voxel_size: f32) -> Result<f32, CompletionRuleError> {
+        let v = self.metres / voxel_size;
+        if !(v.is_finite() && (1.0..=MAX_RULE_VOXELS).contains(&v)) {
+            return Err(CompletionRuleError::Limit(v));
+        }
+        Ok(v)
+    }
+
+    /// `prediction` with every voxel removed that the input did not observe and the rule does
+    /// not keep, and what was removed.
+    pub fn apply(
+        &self,
+        prediction: &TsdfVolume,
+        input: &TsdfVolume,
+        budget: &crate::MemoryBudget,
+    ) -> Result<(TsdfVolume, RuleStats), CompletionRuleError> {
+        let (vp, vi) = (prediction.grid().voxel_size, input.grid().voxel_size);
+        if (vp - vi).abs() > 1e-6 * vp.max(vi) {
+            return Err(CompletionRuleError::Grids(vp, vi));
+        }
+        let limit = self.voxels(vp)?;
+        let mut stats = RuleStats::default();
+        let mut out = TsdfVolume::new(*prediction.grid(), prediction.truncation());
+        let predicted: Vec<([i32; 3], f32, f32)> = prediction
+            .blocks()
+            .iter()
+            .flat_map(|b| (0..BLOCK_VOXELS).filter_map(move |i| b.sample(i).map(|(s, w)| (voxel_of(b.coord, i), s, w))))
+            .collect();
+        let unobserved: Vec<bool> = predicted.iter().map(|p| input.get(p.0) == VoxelValue::Unobserved).collect();
+        stats.unobserved_predicted = unobserved.iter().filter(|&&u| u).count();
+        if stats.unobserved_predicted == 0 {
+            return Ok((prediction.clone(), stats));
+        }
+        let grid = BoxGrid::around(predicted.iter().map(|p| p.0));
+        budget.check(
+            format!("the completion rule's sweeps over {:?} voxels", grid.dims),
+            crate::MemoryBudget::bytes_of(grid.len() as u64, RULE_BYTES_PER_VOXEL),
+            "crop the scene, raise --max-memory, or keep all the network predicts (--keep all)",
+        )?;
+        let states = grid.states(input);
+        let kept = match self.kind {
+            RuleKind::Gap => bridged(&states, &grid, limit),
+            RuleKind::Reach => reachable(&states, &grid, limit),
+        };
+        for (&(v, sdf, weight), &unobs) in predicted.iter().zip(&unobserved) {
+            if !unobs || kept[grid.index(v)] {
+                out.set_fused(v, sdf, weight).map_err(|_| CompletionRuleError::Grids(vp, vi))?;
+            } else {
+                stats.removed += 1;
+            }
+        }
+        Ok((out, stats))
+    }
+}
+
+/// Steps along `d` that fit in `limit` voxels.
+fn max_steps(limit: f32, d: [i32; 3]) -> u16 {
+    let len = ((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) as f32).sqrt();
+    (limit / len + 1e-4).floor().min(f32::from(u16::MAX - 1)) as u16
+}
+
+/// What the input holds at a voxel of the box.
+const UNOBSERVED: u8 = 0;
+/// Seen free space (carved, or a distance above 1 voxel).
+const FREE: u8 = 1;
+/// A surface or what lies behind it (a distance of at most 1 voxel).
+const SURFACE: u8 = 2;
+
+/// Run lengths that are not within the limit.
+const OPEN: u16 = u16::MAX;
+
+/// One sweep along `d` (`forward`: increasing `(z, y, x)`, the run back along `−d`; else the
+/// reverse), with `step(state, previous run)` giving each voxel's run, and `visit(index, run)`.
+fn sweep(
+    grid: &BoxGrid,
+    d: [i32; 3],
+    forward: bool,
+    runs: &mut [u16],
+    step: impl Fn(u8, Option<u16>) -> u16,
+    states: &[u8],
+    mut visit: impl FnMut(usize, u16),
+) {
+    let [nx, ny, nz] = grid.dims.map(|n| n as i32);
+    let s = if forward { -1 } else { 1 };
+    let offset = (d[0] + nx * (d[1] + ny * d[2])) as isize * s as isize;
+    let inside = |x: i32, y: i32, z: i32| x >= 0 && y >= 0 && z >= 0 && x < nx && y < ny && z < nz;
+    let mut body = |x: i32, y: i32, z: i32| {
+        let i = (x + nx * (y + ny * z)) as usize;
+        let prev = inside(x + s * d[0], y + s * d[1], z + s * d[2]).then(|| runs[(i as isize + offset) as usize]);
+        runs[i] = step(states[i], prev);
+        visit(i, runs[i]);
+    };
+    if forward {
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    body(x, y, z);
+                }
+            }
+        }
+    } else {
+        for z in (0..nz).rev() {
+            for y in (0..ny).rev() {
+                for x in (0..nx).rev() {
+                    body(x, y, z);
+                }
+            }
+        }
+    }
+}
+
+/// Per voxel of `grid`: bridged (or observed) under the gap rule.
+fn bridged(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
+    let mut kept: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
+    let (mut fwd, mut bwd) = (vec![OPEN; states.len()], vec![OPEN; states.len()]);
+    for d in LINE_DIRECTIONS {
+        let cap = max_steps(limit, d);
+        // Steps to the nearest observation behind (along −d), then ahead, within `cap` each.
+        let step = |s: u8, prev: Option<u16>| match (s, prev) {
+            (UNOBSERVED, Some(p)) if p < cap => p + 1,
+            (UNOBSERVED, _) => OPEN,
+            _ => 0,
+        };
+        sweep(grid, d, true, &mut fwd, step, states, |_, _| {});
+        sweep(grid, d, false, &mut bwd, step, states, |i, b| {
+            let f = fwd[i];
+            if f != OPEN && b != OPEN && u32::from(f) + u32::from(b) <= u32::from(cap) {
+                kept[i] = true;
+            }
+        });
+    }
+    kept
+}
+
+/// Per voxel of `grid`: reachable (or observed) under the reach rule.
+fn reachable(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
+    let mut kept: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
+    let mut runs = vec![OPEN; states.len()];
+    for d in LINE_DIRECTIONS {
+        let cap = max_steps(limit, d);
+        // Steps through unobserved voxels to seen free space; OPEN past a surface or the cap.
+        let step = |s: u8, prev: Option<u16>| match (s, prev) {
+            (FREE, _) => 0,
+            (UNOBSERVED, Some(p)) if p < cap => p + 1,
+            _ => OPEN,
+        };
+        for forward in [true, false] {
+            sweep(grid, d, forward, &mut runs, step, states, |i, r| {
+                if r != OPEN {
+                    kept[i] = true;
+                }
+            });
+        }
+    }
+    kept
+}
+
+/// A dense box of voxels, x fastest.
+struct BoxGrid {
+    lo: [i32; 3],
+    dims: [usize; 3],
+}
+
+impl BoxGrid {
+    fn around(voxels: impl Iterator<Item = [i32; 3]>) -> BoxGrid {
+        let mut lo = [i32::MAX; 3];
+        let mut hi = [i32::MIN; 3];
+        for v in voxels {
+            for k in 0..3 {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
+            }
+        }
+        BoxGrid { lo, dims: [0, 1, 2].map(|k| (i64::from(hi[k]) - i64::from(lo[k]) + 1) as usize) }
+    }
+
+    fn len(&self) -> usize {
+        self.dims.iter().product()
+    }
+
+    fn index(&self, v: [i32; 3]) -> usize {
+        let l = [0, 1, 2].map(|k| (v[k] - self.lo[k]) as usize);
+        l[0] + self.dims[0] * (l[1] + self.dims[1] * l[2])
+    }
+
+    /// Per voxel of the box, what `input` holds: [`UNOBSERVED`], [`FREE`] or [`SURFACE`].
+    fn states(&self, input: &TsdfVolume) -> Vec<u8> {
+        let mut states = vec![UNOBSERVED; self.len()];
+        let hi = [0, 1, 2].map(|k| self.lo[k] + self.dims[k] as i32 - 1);
+        for b in input.blocks() {
+            let base = b.coord.map(|c| c * BLOCK_SIZE);
+            if (0..3).any(|k| base[k] + BLOCK_SIZE - 1 < self.lo[k] || base[k] > hi[k]) {
+                continue;
+            }
+            for i in 0..BLOCK_VOXELS {
+                let v = voxel_of(b.coord, i);
+                if !(0..3).all(|k| v[k] >= self.lo[k] && v[k] <= hi[k]) {
+                    continue;
+                }
+                let s = match b.sample(i) {
+                    Some((sdf, _)) if KnownState::from_sdf(sdf) == KnownState::KnownEmpty => FREE,
+                    Some(_) => SURFACE,
+                    None if b.is_free(i) => FREE,
+                    None => continue,
+                };
+                states[self.index(v)] = s;
+            }
+        }
+        states
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fusion::{VoxelGrid, split_voxel};
+
+    /// The rule voxel by voxel: walk both ways along every direction to the first voxel the input
+    /// holds.
+    fn reference(rule: &CompletionRule, prediction: &TsdfVolume, input: &TsdfVolume) -> Vec<[i32; 3]> {
+        let predicted: Vec<[i32; 3]> = prediction.observed_voxels();
+        let (lo, hi) = predicted.iter().fold(([i32::MAX; 3], [i32::MIN; 3]), |(lo, hi), v| {
+            ([0, 1, 2].map(|k| lo[k].min(v[k])), [0, 1, 2].map(|k| hi[k].max(v[k])))
+        });
+        let inside = |v: [i32; 3]| (0..3).all(|k| v[k] >= lo[k] && v[k] <= hi[k]);
+        let limit = rule.metres / prediction.grid().voxel_size;
+        // (steps, seen as free space) of the first observed voxel along `s · d`.
+        let walk = |v: [i32; 3], d: [i32; 3], s: i32| -> Option<(u16, bool)> {
+            let mut p = v;
+            for step in 1u16.. {
+                p = [0, 1, 2].map(|k| p[k] + s * d[k]);
+                if !inside(p) {
+                    return None;
+                }
+                match input.get(p) {
+                    VoxelValue::Unobserved => {}
+                    value => return Some((step, value.known_state() == KnownState::KnownEmpty)),
+                }
+            }
+            None
+        };
+        predicted
+            .into_iter()
+            .filter(|&v| {
+                input.get(v) != VoxelValue::Unobserved
+                    || LINE_DIRECTIONS.iter().any(|&d| {
+                        let cap = max_steps(limit, d);
+                        let (a, b) = (walk(v, d, 1), walk(v, d, -1));
+                        match rule.kind {
+                            RuleKind::Gap => a.zip(b).is_some_and(|(a, b)| a.0 + b.0 <= cap),
+                            RuleKind::Reach => [a, b].iter().flatten().any(|&(n, free)| free && n <= cap),
+                        }
+                    })
+            })
+            .collect()
+    }
+
+    fn volume() -> TsdfVolume {
+        TsdfVolume::new(VoxelGrid { voxel_size: 0.04, alignment: crate::geometry::UpAlignment::NONE }, 3.0)
+    }
+
+    fn rule(kind: RuleKind, voxels: f32) -> CompletionRule {
+        CompletionRule { kind, metres: voxels * 0.04 }
+    }
+
+    #[test]
+    fn sweeps_match_the_voxel_by_voxel_walk() {
+        let mut rng = crate::rng::SplitMix64::new(7);
+        let (mut removed, mut kept_unobserved) = ([0; 2], [0; 2]);
+        for case in 0..16 {
+            let (mut input, mut pred) = (volume(), volume());
+            let size = 6 + (case % 5) as i32 * 3;
+            let density = [0.05, 0.15, 0.3][case % 3];
+            for z in -2..size {
+                for y in -1..size {
+                    for x in 0..size {
+                        let r = rng.unit_f64();
+                        if r < density / 3.0 {
+                            let (b, i) = split_voxel([x, y, z]);
+                            let mut mask = [0u64; 8];
+                            mask[i >> 6] |= 1 << (i & 63);
+                            input.set_free_mask(b, mask).unwrap();
+                        } else if r < density {
+                            input.set_fused([x, y, z], [2.5, 0.5, -2.0][(r * 1e4) as usize % 3], 1.0).unwrap();
+                        }
+                        if rng.unit_f64() < 0.7 {
+                            pred.set_fused([x, y, z], r as f32 - 0.5, 1.0).unwrap();
+                        }
+                    }
+                }
+            }
+            for (k, kind) in [RuleKind::Gap, RuleKind::Reach].into_iter().enumerate() {
+                let rule = rule(kind, 1.5 + case as f32 * 0.7);
+                let (kept, stats) = rule.apply(&pred, &input, &Default::default()).unwrap();
+                let want = reference(&rule, &pred, &input);
+                assert_eq!(kept.observed_voxels(), want, "case {case} {rule}");
+                assert_eq!(stats.removed, pred.observed_voxels().len() - want.len());
+                removed[k] += stats.removed;
+                kept_unobserved[k] += stats.unobserved_predicted - stats.removed;
+            }
+        }
+        // Both outcomes occur for both rules.
+        assert!(removed.iter().chain(&kept_unobserved).all(|&n| n > 100), "{removed:?} {kept_unobserved:?}");
+    }
+
+    /// An observed floor z = 0 over x, y in 0..20 with a 6 × 6 hole, carved air above it, a wall
+    /// at x = 20 (with its band behind at x = 21); the prediction is the wall and the floor over x in
+    /// 0..30 (8 unobserved voxels past the wall).
+    fn floor_scene() -> (TsdfVolume, TsdfVolume) {
+        let (mut input, mut pred) = (volume(), volume());
+        for y in 0..20 {
+            for x in 0..30 {
+                pred.set_fused([x, y, 0], 0.0, 1.0).unwrap();
+                let hole = (7..13).contains(&x) && (7..13).contains(&y);
+                if x < 20 && !hole {
+                    input.set_fused([x, y, 0], 0.0, 1.0).unwrap();
+                }
+                if x < 20 {
+                    for z in 4..8 {
+                        input.set_fused([x, y, z], 3.0, 1.0).unwrap();
+                    }
+                }
+            }
+            for z in 0..8 {
+                pred.set_fused([20, y, z], 0.0, 1.0).unwrap();
+                input.set_fused([20, y, z], 0.0, 1.0).unwrap();
+                input.set_fused([21, y, z], -1.5, 1.0).unwrap();
+            }
+        }
+        (input, pred)
+    }
+
+    #[test]
+    fn fill_the_hole_in_a_floor_and_drop_the_floor_past_the_wall() {
+        let (input, pred) = floor_scene();
+        for kind in [RuleKind::Gap, RuleKind::Reach] {
+            let (kept, stats) = rule(kind, 12.5).apply(&pred, &input, &Default::default()).unwrap();
+            assert_eq!(stats.unobserved_predicted, 36 + 8 * 20, "{kind:?}");
+            assert_eq!(stats.removed, 8 * 20, "{kind:?}");
+            assert!(kept.sdf([9, 9, 0]).is_some() && kept.sdf([25, 5, 0]).is_none(), "{kind:?}");
+        }
+        // A gap wider than the limit stays open: only the hole's four corner voxels are bridged
+        // (a diagonal of two steps, 2.8 voxels).
+        let (_, narrow) = rule(RuleKind::Gap, 4.0).apply(&pred, &input, &Default::default()).unwrap();
+        assert_eq!(narrow.removed, 8 * 20 + 36 - 4);
+        // The hole lies 4 voxels below the carved air: reachable straight up, not within 3 voxels.
+        let (_, short) = rule(RuleKind::Reach, 3.5).apply(&pred, &input, &Default::default()).unwrap();
+        assert_eq!(short.removed, 8 * 20 + 36);
+    }
+
+    #[test]
+    fn parses_and_rejects() {
+        assert_eq!(CompletionRule::parse("all").unwrap(), None);
+        assert_eq!(CompletionRule::parse("gap:2").unwrap(), Some(CompletionRule { kind: RuleKind::Gap, metres: 2.0 }));
+        assert_eq!(CompletionRule::parse("reach:0.5").unwrap().map(|r| r.to_string()), Some("reach:0.5".into()));
+        for bad in ["", "gap", "gap:", "gap:-1", "gap:nan", "gap:inf", "hull:2", "reach:x"] {
+            assert!(CompletionRule::parse(bad).is_err(), "{bad}");
+        }
+        let (input, pred) = floor_scene();
+        for m in [0.01, 1000.0] {
+            let r = CompletionRule { kind: RuleKind::Gap, metres: m };
+            assert!(matches!(r.apply(&pred, &input, &Default::default()), Err(CompletionRuleError::Limit(_))), "{m}");
+        }
+        let tiny = crate::MemoryBudget::parse("1K").unwrap();
+        assert!(matches!(rule(RuleKind::Gap, 4.0).apply(&pred, &input, &tiny), Err(CompletionRuleError::Budget(_))));
+    }
+}
