@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use sgnn_runtime::bundle::{Bundle, complete_volume};
+use sgnn_runtime::bundle::{Bundle, CompletionRule, blend_completion, complete_volume};
 use sgnn_runtime::fusion::{FusionParams, Integrator, TsdfVolume};
 use sgnn_runtime::geometry::{UpAlignment, Vec3};
 use sgnn_runtime::mesh::marching_cubes;
@@ -76,6 +76,19 @@ fn precision_inside(v: &TsdfVolume, scene: &AnalyticScene) -> (f64, usize) {
     (good as f64 / n.max(1) as f64, n)
 }
 
+/// The share of the mesh vertices of `v` outside the room: more than 2 voxels beyond its walls
+/// or below its floor (the room is 4 × 3 m, its floor at z = 0).
+fn outside_share(v: &TsdfVolume) -> f64 {
+    let m = 2.0 * v.grid().voxel_size as f64;
+    let mesh = marching_cubes(v).expect("mesh");
+    let out = mesh
+        .positions
+        .iter()
+        .filter(|p| (p[0] as f64).abs() > 2.0 + m || (p[1] as f64).abs() > 1.5 + m || (p[2] as f64) < -m)
+        .count();
+    out as f64 / mesh.positions.len().max(1) as f64
+}
+
 /// The share of `a`'s mesh vertices (inside the room, as in [`precision_inside`]) within 2
 /// voxels of a vertex of `b`'s mesh: how much of the observed geometry the completion keeps.
 fn kept(a: &TsdfVolume, b: &TsdfVolume) -> f64 {
@@ -125,4 +138,18 @@ fn the_shipped_model_completes_the_demo_room() {
     assert!(cov_out >= cov_in + 0.15 && cov_out > 0.85, "the model fills the floor: {cov_in:.3} → {cov_out:.3}");
     assert!(keep > 0.85, "the model keeps what the scan observed: {keep:.3} of its surface");
     assert!(prec_out > 0.85, "what the model predicts inside the room lies on true surfaces: {prec_out:.3}");
+    // What `complete` writes by default (the gap rule, then the scan's own values where it
+    // observed): the floor hole stays filled, and nothing lies outside the room.
+    let rule = CompletionRule::parse("gap:4").expect("rule").expect("a rule");
+    let (kept_volume, stats) = rule.apply(&done.volume, &input, &bundle.budget).expect("rule");
+    let mut written = input.clone();
+    blend_completion(&mut written, &kept_volume).expect("blend");
+    let (out_raw, out_kept) = (outside_share(&done.volume), outside_share(&written));
+    let cov_kept = floor_coverage(&written);
+    println!(
+        "gap:4 removed {} of {} predicted voxels in unobserved space; blended: open floor covered {cov_kept:.3}; mesh vertices outside the room {out_raw:.4} (raw) → {out_kept:.4}",
+        stats.removed, stats.unobserved_predicted
+    );
+    assert!(cov_kept >= cov_out - 0.02, "the rule keeps the filled floor: {cov_out:.3} → {cov_kept:.3}");
+    assert!(out_kept <= 0.002 && out_kept <= out_raw, "nothing outside the room: {out_raw:.4} → {out_kept:.4}");
 }

@@ -2,22 +2,25 @@
 //! cameras missed, never where it would continue past what they saw.
 //!
 //! Both rules look along the 13 line directions of the voxel grid (3 axes, 6 face diagonals,
-//! 4 body diagonals) through a predicted voxel the input did not observe ("observed" is anything
-//! the input holds: a fused distance, also behind a surface, or carved free space):
+//! 4 body diagonals) through a predicted voxel for which the input holds nothing:
 //!
-//! - **gap** (`gap:M`): the voxel is kept if, along some line, the run of unobserved voxels
-//!   through it ends in an observation on both sides, the two at most `M` apart. The floor under
+//! - **gap** (`gap:M`): the voxel is kept if, along some line, the first voxels on both sides
+//!   that the input observed (near a surface or as free space, [`KnownState`]; the band just
+//!   behind a surface does not count, it is passed through) are at most `M` apart. The floor under
 //!   a table is bridged (observed floor on both sides), a hole in a wall behind a chair is; a
 //!   floor sheet continued past the walls or a shell behind an observed wall is not (for a convex
-//!   observed region no line through an outside point enters it on both sides).
+//!   observed region no line through an outside point enters it on both sides; the behind-band
+//!   of a wall meeting a corner does not bridge the space behind the other wall).
 //! - **reach** (`reach:M`): the voxel is kept if, along some half-line, the first observed voxel
-//!   is seen free space (carved, or a distance above 1 voxel) at most `M` away: it could have
+//!   the input holds is seen free space (carved, or a distance above 1 voxel) at most `M` away
+//!   (a surface or the band behind it ends the half-line): it could have
 //!   been seen from where the cameras saw empty space, nothing observed in between. Space behind
 //!   an observed surface (shells behind walls, floors past them, the inside of furniture) is
 //!   not reachable, since every line from it to the room crosses the surface; an unseen room
 //!   corner or the floor under a table is.
 //!
-//! The rules only remove, and only in unobserved space; they are switchable
+//! A rule is one test or both (`gap:4,reach:1`: a voxel is kept if it passes each). The rules
+//! only remove, and only in unobserved space; they are switchable
 //! (`sgnn-infer complete --keep`), and `sgnn eval --rule` measures them beside the raw network.
 //!
 //! # Grid
@@ -78,8 +81,8 @@ pub struct RuleStats {
     pub removed: usize,
 }
 
-/// Which completion a rule keeps (see the module documentation).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The two tests a rule may combine (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RuleKind {
     /// Between two observations at most the distance apart along a line.
     Gap,
@@ -87,52 +90,75 @@ pub enum RuleKind {
     Reach,
 }
 
-/// A rule with its distance.
+/// A rule: one test or both (a voxel is kept if it passes every test given), with distances in
+/// metres.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CompletionRule {
-    /// Which rule.
-    pub kind: RuleKind,
-    /// Its distance, metres.
-    pub metres: f32,
+    /// The gap test's distance, metres.
+    pub gap_m: Option<f32>,
+    /// The reach test's distance, metres.
+    pub reach_m: Option<f32>,
 }
 
 impl std::fmt::Display for CompletionRule {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let k = match self.kind {
-            RuleKind::Gap => "gap",
-            RuleKind::Reach => "reach",
-        };
-        write!(f, "{k}:{}", self.metres)
+        let parts: Vec<String> = [("gap", self.gap_m), ("reach", self.reach_m)]
+            .iter()
+            .filter_map(|(k, m)| m.map(|m| format!("{k}:{m}")))
+            .collect();
+        f.write_str(&parts.join(","))
     }
 }
 
 impl CompletionRule {
-    /// Parses `gap:M` or `reach:M` (metres); `all` (no rule) is `None`.
+    /// One test.
+    pub fn single(kind: RuleKind, metres: f32) -> CompletionRule {
+        match kind {
+            RuleKind::Gap => CompletionRule { gap_m: Some(metres), reach_m: None },
+            RuleKind::Reach => CompletionRule { gap_m: None, reach_m: Some(metres) },
+        }
+    }
+
+    /// Parses `gap:M`, `reach:M` or both, comma-separated (metres); `all` (no rule) is `None`.
     pub fn parse(text: &str) -> Result<Option<CompletionRule>, CompletionRuleError> {
         if text == "all" {
             return Ok(None);
         }
         let bad = || CompletionRuleError::Parse(text.into());
-        let (k, m) = text.split_once(':').ok_or_else(bad)?;
-        let kind = match k {
-            "gap" => RuleKind::Gap,
-            "reach" => RuleKind::Reach,
-            _ => return Err(bad()),
-        };
-        let metres: f32 = m.parse().map_err(|_| bad())?;
-        if !(metres.is_finite() && metres > 0.0) {
-            return Err(bad());
+        let mut rule = CompletionRule { gap_m: None, reach_m: None };
+        for part in text.split(',') {
+            let (k, m) = part.split_once(':').ok_or_else(bad)?;
+            let metres: f32 = m.parse().map_err(|_| bad())?;
+            if !(metres.is_finite() && metres > 0.0) {
+                return Err(bad());
+            }
+            let slot = match k {
+                "gap" => &mut rule.gap_m,
+                "reach" => &mut rule.reach_m,
+                _ => return Err(bad()),
+            };
+            if slot.replace(metres).is_some() {
+                return Err(bad());
+            }
         }
-        Ok(Some(CompletionRule { kind, metres }))
+        Ok(Some(rule))
     }
 
-    /// The distance in voxels of `voxel_size` metres, checked.
-    fn voxels(&self, voxel_size: f32) -> Result<f32, CompletionRuleError> {
-        let v = self.metres / voxel_size;
-        if !(v.is_finite() && (1.0..=MAX_RULE_VOXELS).contains(&v)) {
-            return Err(CompletionRuleError::Limit(v));
+    /// The tests with their distances in voxels of `voxel_size` metres, checked.
+    fn tests(&self, voxel_size: f32) -> Result<Vec<(RuleKind, f32)>, CompletionRuleError> {
+        let mut tests = Vec::new();
+        for (kind, m) in [(RuleKind::Gap, self.gap_m), (RuleKind::Reach, self.reach_m)] {
+            let Some(m) = m else { continue };
+            let v = m / voxel_size;
+            if !(v.is_finite() && (1.0..=MAX_RULE_VOXELS).contains(&v)) {
+                return Err(CompletionRuleError::Limit(v));
+            }
+            tests.push((kind, v));
         }
-        Ok(v)
+        if tests.is_empty() {
+            return Err(CompletionRuleError::Parse(String::new()));
+        }
+        Ok(tests)
     }
 
     /// `prediction` with every voxel removed that the input did not observe and the rule does
@@ -147,7 +173,7 @@ impl CompletionRule {
         if (vp - vi).abs() > 1e-6 * vp.max(vi) {
             return Err(CompletionRuleError::Grids(vp, vi));
         }
-        let limit = self.voxels(vp)?;
+        let tests = self.tests(vp)?;
         let mut stats = RuleStats::default();
         let mut out = TsdfVolume::new(*prediction.grid(), prediction.truncation());
         let predicted: Vec<([i32; 3], f32, f32)> = prediction
@@ -167,10 +193,16 @@ impl CompletionRule {
             "crop the scene, raise --max-memory, or keep all the network predicts (--keep all)",
         )?;
         let states = grid.states(input);
-        let kept = match self.kind {
-            RuleKind::Gap => bridged(&states, &grid, limit),
-            RuleKind::Reach => reachable(&states, &grid, limit),
-        };
+        let mut kept = vec![true; grid.len()];
+        for (kind, limit) in tests {
+            let pass = match kind {
+                RuleKind::Gap => bridged(&states, &grid, limit),
+                RuleKind::Reach => reachable(&states, &grid, limit),
+            };
+            for (k, p) in kept.iter_mut().zip(pass) {
+                *k &= p;
+            }
+        }
         for (&(v, sdf, weight), &unobs) in predicted.iter().zip(&unobserved) {
             if !unobs || kept[grid.index(v)] {
                 out.set_fused(v, sdf, weight).map_err(|_| CompletionRuleError::Grids(vp, vi))?;
@@ -192,8 +224,10 @@ fn max_steps(limit: f32, d: [i32; 3]) -> u16 {
 const UNOBSERVED: u8 = 0;
 /// Seen free space (carved, or a distance above 1 voxel).
 const FREE: u8 = 1;
-/// A surface or what lies behind it (a distance of at most 1 voxel).
+/// Near a surface (a distance within ±1 voxel).
 const SURFACE: u8 = 2;
+/// Behind a surface (a distance below −1 voxel): unobserved for the gap rule, a wall for reach.
+const BEHIND: u8 = 3;
 
 /// Run lengths that are not within the limit.
 const OPEN: u16 = u16::MAX;
@@ -246,9 +280,9 @@ fn bridged(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
         let cap = max_steps(limit, d);
         // Steps to the nearest observation behind (along −d), then ahead, within `cap` each.
         let step = |s: u8, prev: Option<u16>| match (s, prev) {
-            (UNOBSERVED, Some(p)) if p < cap => p + 1,
-            (UNOBSERVED, _) => OPEN,
-            _ => 0,
+            (FREE | SURFACE, _) => 0,
+            (_, Some(p)) if p < cap => p + 1,
+            _ => OPEN,
         };
         sweep(grid, d, true, &mut fwd, step, states, |_, _| {});
         sweep(grid, d, false, &mut bwd, step, states, |i, b| {
@@ -312,7 +346,8 @@ impl BoxGrid {
         l[0] + self.dims[0] * (l[1] + self.dims[1] * l[2])
     }
 
-    /// Per voxel of the box, what `input` holds: [`UNOBSERVED`], [`FREE`] or [`SURFACE`].
+    /// Per voxel of the box, what `input` holds: [`UNOBSERVED`], [`FREE`], [`SURFACE`] or
+    /// [`BEHIND`].
     fn states(&self, input: &TsdfVolume) -> Vec<u8> {
         let mut states = vec![UNOBSERVED; self.len()];
         let hi = [0, 1, 2].map(|k| self.lo[k] + self.dims[k] as i32 - 1);
@@ -326,9 +361,10 @@ impl BoxGrid {
                 if !(0..3).all(|k| v[k] >= self.lo[k] && v[k] <= hi[k]) {
                     continue;
                 }
-                let s = match b.sample(i) {
-                    Some((sdf, _)) if KnownState::from_sdf(sdf) == KnownState::KnownEmpty => FREE,
-                    Some(_) => SURFACE,
+                let s = match b.sample(i).map(|(sdf, _)| KnownState::from_sdf(sdf)) {
+                    Some(KnownState::KnownEmpty) => FREE,
+                    Some(KnownState::NearSurface) => SURFACE,
+                    Some(KnownState::Unobserved) => BEHIND,
                     None if b.is_free(i) => FREE,
                     None => continue,
                 };
@@ -352,34 +388,44 @@ mod tests {
             ([0, 1, 2].map(|k| lo[k].min(v[k])), [0, 1, 2].map(|k| hi[k].max(v[k])))
         });
         let inside = |v: [i32; 3]| (0..3).all(|k| v[k] >= lo[k] && v[k] <= hi[k]);
-        let limit = rule.metres / prediction.grid().voxel_size;
-        // (steps, seen as free space) of the first observed voxel along `s · d`.
-        let walk = |v: [i32; 3], d: [i32; 3], s: i32| -> Option<(u16, bool)> {
+        let vs = prediction.grid().voxel_size;
+        // Steps along `s · d` to the first voxel for which `stop(value)`, and that value.
+        let walk = |v: [i32; 3], d: [i32; 3], s: i32, stop: &dyn Fn(VoxelValue) -> bool| -> Option<(u16, VoxelValue)> {
             let mut p = v;
             for step in 1u16.. {
                 p = [0, 1, 2].map(|k| p[k] + s * d[k]);
                 if !inside(p) {
                     return None;
                 }
-                match input.get(p) {
-                    VoxelValue::Unobserved => {}
-                    value => return Some((step, value.known_state() == KnownState::KnownEmpty)),
+                if stop(input.get(p)) {
+                    return Some((step, input.get(p)));
                 }
             }
             None
         };
+        let observed = |x: VoxelValue| x.known_state() != KnownState::Unobserved;
+        let held = |x: VoxelValue| x != VoxelValue::Unobserved;
         predicted
             .into_iter()
             .filter(|&v| {
-                input.get(v) != VoxelValue::Unobserved
-                    || LINE_DIRECTIONS.iter().any(|&d| {
+                let passes = |kind: RuleKind, limit: f32| {
+                    LINE_DIRECTIONS.iter().any(|&d| {
                         let cap = max_steps(limit, d);
-                        let (a, b) = (walk(v, d, 1), walk(v, d, -1));
-                        match rule.kind {
-                            RuleKind::Gap => a.zip(b).is_some_and(|(a, b)| a.0 + b.0 <= cap),
-                            RuleKind::Reach => [a, b].iter().flatten().any(|&(n, free)| free && n <= cap),
+                        match kind {
+                            RuleKind::Gap => {
+                                let (a, b) = (walk(v, d, 1, &observed), walk(v, d, -1, &observed));
+                                a.zip(b).is_some_and(|(a, b)| a.0 + b.0 <= cap)
+                            }
+                            RuleKind::Reach => [walk(v, d, 1, &held), walk(v, d, -1, &held)]
+                                .iter()
+                                .flatten()
+                                .any(|&(n, x)| x.known_state() == KnownState::KnownEmpty && n <= cap),
                         }
                     })
+                };
+                input.get(v) != VoxelValue::Unobserved
+                    || (rule.gap_m.is_none_or(|m| passes(RuleKind::Gap, m / vs))
+                        && rule.reach_m.is_none_or(|m| passes(RuleKind::Reach, m / vs)))
             })
             .collect()
     }
@@ -389,13 +435,13 @@ mod tests {
     }
 
     fn rule(kind: RuleKind, voxels: f32) -> CompletionRule {
-        CompletionRule { kind, metres: voxels * 0.04 }
+        CompletionRule::single(kind, voxels * 0.04)
     }
 
     #[test]
     fn sweeps_match_the_voxel_by_voxel_walk() {
         let mut rng = crate::rng::SplitMix64::new(7);
-        let (mut removed, mut kept_unobserved) = ([0; 2], [0; 2]);
+        let (mut removed, mut kept_unobserved) = ([0; 3], [0; 3]);
         for case in 0..16 {
             let (mut input, mut pred) = (volume(), volume());
             let size = 6 + (case % 5) as i32 * 3;
@@ -418,8 +464,9 @@ mod tests {
                     }
                 }
             }
-            for (k, kind) in [RuleKind::Gap, RuleKind::Reach].into_iter().enumerate() {
-                let rule = rule(kind, 1.5 + case as f32 * 0.7);
+            let (g, r) = (rule(RuleKind::Gap, 1.5 + case as f32 * 0.7), rule(RuleKind::Reach, 1.2 + case as f32 * 0.5));
+            let both = CompletionRule { gap_m: g.gap_m, reach_m: r.reach_m };
+            for (k, rule) in [g, r, both].into_iter().enumerate() {
                 let (kept, stats) = rule.apply(&pred, &input, &Default::default()).unwrap();
                 let want = reference(&rule, &pred, &input);
                 assert_eq!(kept.observed_voxels(), want, "case {case} {rule}");
@@ -480,14 +527,15 @@ mod tests {
     #[test]
     fn parses_and_rejects() {
         assert_eq!(CompletionRule::parse("all").unwrap(), None);
-        assert_eq!(CompletionRule::parse("gap:2").unwrap(), Some(CompletionRule { kind: RuleKind::Gap, metres: 2.0 }));
+        assert_eq!(CompletionRule::parse("gap:2").unwrap(), Some(CompletionRule::single(RuleKind::Gap, 2.0)));
+        assert_eq!(CompletionRule::parse("gap:4,reach:1").unwrap().map(|r| r.to_string()), Some("gap:4,reach:1".into()));
         assert_eq!(CompletionRule::parse("reach:0.5").unwrap().map(|r| r.to_string()), Some("reach:0.5".into()));
-        for bad in ["", "gap", "gap:", "gap:-1", "gap:nan", "gap:inf", "hull:2", "reach:x"] {
+        for bad in ["", "gap", "gap:", "gap:-1", "gap:nan", "gap:inf", "hull:2", "reach:x", "gap:1,gap:2", "gap:1,"] {
             assert!(CompletionRule::parse(bad).is_err(), "{bad}");
         }
         let (input, pred) = floor_scene();
         for m in [0.01, 1000.0] {
-            let r = CompletionRule { kind: RuleKind::Gap, metres: m };
+            let r = CompletionRule::single(RuleKind::Gap, m);
             assert!(matches!(r.apply(&pred, &input, &Default::default()), Err(CompletionRuleError::Limit(_))), "{m}");
         }
         let tiny = crate::MemoryBudget::parse("1K").unwrap();

@@ -55,11 +55,14 @@ pub struct CompleteArgs {
     pub input: PathBuf,
     /// Output voxel size for scan folders, metres: the scan is fused at this size and meshed
     /// as measured wherever it observed, with the network's completion (run at the model's own
-    /// voxel size, an integer multiple of this one) only where it did not. The model's voxel
-    /// size gives the network's raw output everywhere. Default 0.02. A .tsdf input keeps its own
-    /// voxel size, which must be the model's.
+    /// voxel size, an integer multiple of this one) only where it did not. Default 0.02. A
+    /// .tsdf input keeps its own voxel size, which must be the model's.
     #[arg(long)]
     pub voxel_size: Option<f32>,
+    /// Write the network's own output everywhere, also where the scan observed (only at the
+    /// model's voxel size); by default observed surfaces keep the scan's measured values.
+    #[arg(long)]
+    pub raw: bool,
     /// The model bundle folder (manifest.json, dense.onnx, sparse.safetensors).
     #[arg(short, long)]
     pub model: PathBuf,
@@ -84,8 +87,8 @@ pub struct CompleteArgs {
     /// Which completed geometry to keep: `all` the network predicts, or a rule applied after
     /// the network that keeps only what fills what the cameras missed: `gap:M` (unobserved
     /// space between two observations at most M metres apart along a line) or `reach:M`
-    /// (unobserved space within M metres of seen free space with nothing observed in between).
-    /// Both drop geometry past walls and behind observed surfaces.
+    /// (unobserved space within M metres of seen free space with nothing observed in between),
+    /// or both, comma-separated. Both drop geometry past walls and behind observed surfaces.
     #[arg(long, value_name = "RULE", default_value = DEFAULT_KEEP, value_parser = parse_keep)]
     pub keep: KeepArg,
     /// Add per-vertex glTF attributes `_CONFIDENCE` (occupancy probability) and `_OBSERVED`
@@ -290,10 +293,16 @@ pub struct DemoArgs {
     /// With --model: the occupancy threshold on the logit (default: the bundle's).
     #[arg(long, requires = "model", allow_negative_numbers = true)]
     pub occupancy_threshold: Option<f32>,
+    /// With --model: which completed geometry to keep (see `complete --help`).
+    #[arg(long, value_name = "RULE", default_value = DEFAULT_KEEP, value_parser = parse_keep)]
+    pub keep: KeepArg,
+    /// With --model: the network's own output everywhere, also where the scan observed.
+    #[arg(long, requires = "model")]
+    pub raw: bool,
 }
 
 /// The default of `complete --keep`.
-pub const DEFAULT_KEEP: &str = "all";
+pub const DEFAULT_KEEP: &str = "gap:4";
 
 /// A completion rule, or none (`all`).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -70,8 +70,15 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         let bar = progress(quiet, "fusing");
         let mut fused = fuse_scan_multi(&scan, &selection, &all, up, &bar).context("fusion failed")?;
         bar.finish_and_clear();
+        anyhow::ensure!(
+            !(a.raw && k > 1),
+            "--raw writes the network's output at its own voxel size: give --voxel-size {}",
+            m.voxel_size_m
+        );
         let fine = if k > 1 { fused.pop().map(|(f, _)| f) } else { None };
         let (v, report) = fused.pop().context("fusion returned no volume")?;
+        // At the model's voxel size the scan's own values are kept where it observed, as at a finer one.
+        let fine = fine.or_else(|| (!a.raw).then(|| v.clone()));
         let sizes = if k > 1 { format!("{voxel_size} m and {} m", m.voxel_size_m) } else { format!("{} m", m.voxel_size_m) };
         let stray = scan.skipped.iter().filter(|s| s.is_stray()).count();
         let stray = if stray > 0 { format!("; {stray} stray frames skipped (--keep-stray fuses them)") } else { String::new() };
@@ -90,7 +97,8 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
                 m.voxel_size_m
             );
         }
-        (volume, None, a.input.display().to_string())
+        let fine = (!a.raw).then(|| volume.clone());
+        (volume, fine, a.input.display().to_string())
     };
     let seconds_input = t.elapsed().as_secs_f64();
     let spin = spinner(quiet, "completing");
@@ -205,6 +213,8 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
                 seconds_blend
             ),
         ));
+    } else {
+        rows.push(("blend", "off (--raw): the network's output everywhere".into()));
     }
     rows.extend(mesh_rows(&mesh));
     let total = (areas.observed_m2 + areas.completed_m2).max(f64::MIN_POSITIVE);

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use rayon::prelude::*;
-use sgnn_runtime::bundle::{Bundle, annotate_mesh, complete_volume};
+use sgnn_runtime::bundle::{Bundle, annotate_blended, annotate_mesh, blend_completion, complete_volume};
 use sgnn_runtime::fusion::Integrator;
 use sgnn_runtime::geometry::{UpAlignment, Vec3};
 use sgnn_runtime::scan::{ScanLayout, ScanWriter};
@@ -81,7 +81,10 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         (Some(bundle), Some(model)) => {
             let spin = spinner(quiet, "completing");
             let t = Instant::now();
-            let done = complete_volume(bundle, &volume).context("completing the demo scan")?;
+            let mut done = complete_volume(bundle, &volume).context("completing the demo scan")?;
+            if let Some(rule) = a.keep.0 {
+                done.volume = rule.apply(&done.volume, &volume, &bundle.budget).context("--keep")?.0;
+            }
             let seconds = t.elapsed().as_secs_f64();
             spin.finish_and_clear();
             if let Some(p) = &a.input_mesh {
@@ -89,10 +92,22 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
                 write_mesh(p, &check_output(p, &["glb", "ply"])?, &input_mesh)?;
                 rows.push(("input mesh", format!("{} triangles → {}", input_mesh.triangle_count(), p.display())));
             }
-            let mut mesh = extract(&done.volume, a.color)?;
-            if a.attributes {
-                annotate_mesh(&mut mesh, &done, &volume);
-            }
+            let mesh = if a.raw {
+                let mut mesh = extract(&done.volume, a.color)?;
+                if a.attributes {
+                    annotate_mesh(&mut mesh, &done, &volume);
+                }
+                mesh
+            } else {
+                // The scan's own values where it observed, the completion elsewhere.
+                let mut blended = volume.clone();
+                let stats = blend_completion(&mut blended, &done.volume).context("blending the completion into the scan")?;
+                let mut mesh = extract(&blended, a.color)?;
+                if a.attributes {
+                    annotate_blended(&mut mesh, &done, &blended, &stats);
+                }
+                mesh
+            };
             let surface = done.result.surface.as_ref().map_or(0, |(s, _)| s.len());
             rows.push((
                 "model",
