@@ -2,7 +2,8 @@
 # Runs every test of the workspace — the README's test command, and what CI (.ci/run) calls.
 #
 # Installs what the tests need into ignored folders of the project (.tools/: the Khronos glTF
-# validator from npm; .venv-onnx/: onnxruntime and onnx from PyPI, for the ONNX cross-checks), then checks that sgnn-runtime does not depend on burn, formatting, lints,
+# validator from npm; .venv-onnx/: onnxruntime and onnx from PyPI, for the ONNX cross-checks) and
+# Debian's chromium (apt, for the viewer page), checks the vendored three.js is npm's, then checks that sgnn-runtime does not depend on burn, formatting, lints,
 # docs, and runs the test suite. Set CARGO_TARGET_DIR to reuse a build directory.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,6 +25,16 @@ if ! grep -q "\"version\": \"$GLTF_TRANSFORM_VERSION\"" .tools/node_modules/@glt
     "@gltf-transform/core@$GLTF_TRANSFORM_VERSION" "@gltf-transform/extensions@$GLTF_TRANSFORM_VERSION" "meshoptimizer@$MESHOPTIMIZER_VERSION"
 fi
 export SGNN_REQUIRE_VALIDATOR=1
+
+step "tools: Chromium (Debian's chromium, for the viewer page test) and the vendored three.js against npm"
+if ! [ -x /usr/bin/chromium ]; then
+  SUDO=""
+  [ "$(id -u)" = 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends chromium > /dev/null
+fi
+export SGNN_REQUIRE_BROWSER=1
+bash scripts/vendor_three.sh --check
 
 ONNXRUNTIME_VERSION=1.31.1
 step "tools: onnxruntime $ONNXRUNTIME_VERSION + onnx (PyPI, into .venv-onnx/)"

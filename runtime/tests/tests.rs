@@ -26,3 +26,4 @@ mod simplify;
 mod sparse_conv;
 mod tsdf_file;
 mod up_estimate;
+mod viewer;

@@ -102,10 +102,8 @@ pub struct CompletionRule {
 
 impl std::fmt::Display for CompletionRule {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let parts: Vec<String> = [("gap", self.gap_m), ("reach", self.reach_m)]
-            .iter()
-            .filter_map(|(k, m)| m.map(|m| format!("{k}:{m}")))
-            .collect();
+        let parts: Vec<String> =
+            [("gap", self.gap_m), ("reach", self.reach_m)].iter().filter_map(|(k, m)| m.map(|m| format!("{k}:{m}"))).collect();
         f.write_str(&parts.join(","))
     }
 }

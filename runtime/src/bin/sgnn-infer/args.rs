@@ -34,6 +34,21 @@ pub enum Command {
     Complete(CompleteArgs),
     /// Render the surfaces of .tsdf files side by side (top-down and oblique, shaded) as a PNG.
     Render(RenderArgs),
+    /// Write one self-contained HTML page that shows a GLB in a browser (offline; three.js
+    /// embedded): orbit controls, surface / observed-completed / confidence colouring.
+    View(ViewArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// The mesh (.glb, e.g. from `complete --attributes`).
+    pub input: PathBuf,
+    /// Output page (.html).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Page title (default: the GLB's file name).
+    #[arg(long)]
+    pub title: Option<String>,
 }
 
 #[derive(Debug, Args)]

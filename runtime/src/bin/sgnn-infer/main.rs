@@ -9,6 +9,7 @@ mod info;
 mod mesh;
 mod render;
 mod report;
+mod view;
 
 use std::process::ExitCode;
 
@@ -45,5 +46,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo(a) => demo::run(a, cli.quiet),
         Command::Complete(a) => complete::run(a, cli.quiet),
         Command::Render(a) => render::run(a, cli.quiet),
+        Command::View(a) => view::run(a, cli.quiet),
     }
 }
