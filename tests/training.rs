@@ -451,4 +451,12 @@ fn the_learning_rate_decays_along_a_half_cosine() {
     assert!((201..1000).all(|s| lr(s) < lr(s - 1)), "strictly falling");
     assert_eq!(TrainConfig::cpu().learning_rate_at(7999), 1e-3, "the preset keeps SG-NN's constant rate");
     assert!(TrainConfig { lr_final_fraction: 0.0, ..TrainConfig::cpu() }.validate().is_err());
+    // A resumed run may shorten or lengthen the schedule still ahead, never the part already run.
+    let shorter = TrainConfig { iterations: 800, lr_decay_start: 150, ..c.clone() };
+    assert!(shorter.continues(&c, 150), "the rate of iterations 0..150 is unchanged");
+    assert!(!shorter.continues(&c, 180), "iterations 151..179 already ran at the old rate");
+    assert!(!shorter.continues(&c, 800), "no iteration left to run");
+    assert!(!TrainConfig { learning_rate: 2e-3, ..c.clone() }.continues(&c, 10), "other fields must match");
+    assert!(!TrainConfig { seed: 1, ..shorter.clone() }.continues(&c, 100));
+    assert!(c.continues(&c, 5000), "the same configuration always continues");
 }

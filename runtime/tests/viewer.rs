@@ -1,5 +1,5 @@
 //! `sgnn-infer view` in a real browser: the page for a completed mesh is served from 127.0.0.1
-//! and opened in headless Chromium (Debian's `chromium`, software WebGL through SwiftShader);
+//! (and opened from its file) in headless Chromium (Debian's `chromium`, software WebGL through SwiftShader);
 //! the page must report the vertex count the GLB holds (read here with the `gltf` crate), draw
 //! the mesh (pixel coverage of a screenshot), and colour observed and completed parts apart.
 
@@ -152,6 +152,9 @@ fn the_viewer_page_draws_a_completed_mesh_in_headless_chromium() {
         dom.lines().filter(|l| l.contains("status")).collect::<String>()
     );
     assert!(dom.contains("colouring: observed"), "the URL picks the colouring");
+    // Straight from the file too: the modules are data: URLs, nothing is fetched.
+    let dom = browse(&chromium, &scratch.path("profile-file"), "--dump-dom", &format!("file://{}", html.display()));
+    assert!(dom.contains(&status), "from file://: {}", dom.lines().filter(|l| l.contains("status")).collect::<String>());
     let shot = scratch.path("shot.png");
     browse(
         &chromium,

@@ -115,6 +115,15 @@ pub fn latest_checkpoint(run: &Path) -> Result<Option<PathBuf>, CheckpointError>
     Ok(Some(run.join("checkpoints").join(latest.checkpoint)))
 }
 
+/// The iteration a checkpoint was saved at (its `state.json`).
+pub fn checkpoint_step(dir: &Path) -> Result<usize, CheckpointError> {
+    let p = dir.join("state.json");
+    let bytes = std::fs::read(&p).map_err(io(&p))?;
+    let state: CheckpointState =
+        serde_json::from_slice(&bytes).map_err(|e| CheckpointError::Json { path: p.clone(), message: e.to_string() })?;
+    Ok(state.step)
+}
+
 /// Loads a checkpoint into `model` and `optimizer` (built from the run's configuration).
 pub fn load_checkpoint(
     dir: &Path,

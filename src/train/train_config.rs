@@ -127,6 +127,24 @@ impl TrainConfig {
         Ok(())
     }
 
+    /// True if a run trained with `saved` up to iteration `step` may go on with this
+    /// configuration and stay on the trajectory it has taken: the same configuration, or one
+    /// that differs only in the schedule still ahead (`iterations`, `lr_decay_start`,
+    /// `lr_final_fraction`) with the same learning rate at every iteration already run and
+    /// iterations left to run.
+    pub fn continues(&self, saved: &TrainConfig, step: usize) -> bool {
+        if self == saved {
+            return true;
+        }
+        let future = TrainConfig {
+            iterations: saved.iterations,
+            lr_decay_start: saved.lr_decay_start,
+            lr_final_fraction: saved.lr_final_fraction,
+            ..self.clone()
+        };
+        future == *saved && self.iterations > step && (0..step).all(|s| self.learning_rate_at(s) == saved.learning_rate_at(s))
+    }
+
     /// The learning rate of iteration `step` (0-based): constant until `lr_decay_start`, then a
     /// half cosine down to `learning_rate · lr_final_fraction` at the last iteration.
     pub fn learning_rate_at(&self, step: usize) -> f64 {

@@ -13,7 +13,8 @@ use sgnn_runtime::SplitMix64;
 use sgnn_runtime::sparse::{CoordError, KernelMapCache};
 
 use super::{
-    CheckpointError, CheckpointState, Losses, TrainConfig, latest_checkpoint, load_checkpoint, save_checkpoint, sgnn_losses,
+    CheckpointError, CheckpointState, Losses, TrainConfig, checkpoint_step, latest_checkpoint, load_checkpoint, save_checkpoint,
+    sgnn_losses,
 };
 use crate::data::{Batch, CropSampler};
 use crate::model::Sgnn;
@@ -40,7 +41,11 @@ pub enum TrainError {
     #[error(transparent)]
     Coord(#[from] CoordError),
     /// The run folder holds a different configuration.
-    #[error("{0}: the run was started with a different configuration; use a new run folder or the same config")]
+    #[error(
+        "{0}: the run was started with a different configuration; use a new run folder or the same config (only the schedule \
+         still ahead — iterations, lr_decay_start, lr_final_fraction — may change, if the learning rate of every iteration \
+         already run stays the same)"
+    )]
     ConfigMismatch(PathBuf),
     /// The run was started on other data (its `data.json` differs).
     #[error(
@@ -167,9 +172,12 @@ pub fn train(
     if existing.is_some() && !options.resume {
         return Err(TrainError::Exists(run.into()));
     }
-    if config_path.exists() {
+    if config_path.exists()
+        && let Some(dir) = &existing
+    {
         let saved: Option<TrainConfig> = std::fs::read_to_string(&config_path).ok().and_then(|t| serde_json::from_str(&t).ok());
-        if existing.is_some() && saved.as_ref() != Some(config) {
+        let step = checkpoint_step(dir)?;
+        if !saved.is_some_and(|s| config.continues(&s, step)) {
             return Err(TrainError::ConfigMismatch(config_path));
         }
     }
