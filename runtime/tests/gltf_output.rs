@@ -113,7 +113,7 @@ fn quantized_glb_is_valid_smaller_and_decodes_within_half_a_step() {
     let dir = Scratch::new("glb-quantized");
     let (plain, small) = (dir.path("plain.glb"), dir.path("quantized.glb"));
     std::fs::write(&plain, encode_glb(&mesh, "test").expect("glb")).expect("write");
-    std::fs::write(&small, encode_glb_with(&mesh, "test", GlbOptions { quantize: true, meshopt: false }).expect("glb"))
+    std::fs::write(&small, encode_glb_with(&mesh, "test", GlbOptions { quantize: true, ..Default::default() }).expect("glb"))
         .expect("write");
     assert_valid_gltf(&small);
     let (a, b) = (std::fs::metadata(&plain).expect("plain").len(), std::fs::metadata(&small).expect("small").len());
@@ -125,7 +125,7 @@ fn quantized_glb_is_valid_smaller_and_decodes_within_half_a_step() {
         (Some(mesh.positions.len() as u64), Some(mesh.triangle_count() as u64))
     );
     let got: Vec<f64> = j["positions"].as_array().expect("positions").iter().map(|v| v.as_f64().expect("number")).collect();
-    let step = f64::from(quantization_step(&mesh));
+    let step = f64::from(quantization_step(&mesh, GlbOptions { quantize: true, ..Default::default() }));
     let mut worst = 0.0f64;
     for (p, q) in mesh.positions.iter().zip(got.chunks_exact(3)) {
         let g = z_up_to_gltf(*p);
@@ -147,9 +147,9 @@ fn meshopt_glb_is_valid_smaller_still_and_decodes_to_the_quantized_mesh() {
     mesh.scalars.push(("CONFIDENCE".into(), (0..mesh.positions.len()).map(|i| (i % 7) as f32 / 7.0).collect()));
     let dir = Scratch::new("glb-meshopt");
     let (q, m) = (dir.path("quantized.glb"), dir.path("meshopt.glb"));
-    std::fs::write(&q, encode_glb_with(&mesh, "test", GlbOptions { quantize: true, meshopt: false }).expect("glb"))
+    std::fs::write(&q, encode_glb_with(&mesh, "test", GlbOptions { quantize: true, ..Default::default() }).expect("glb"))
         .expect("write");
-    std::fs::write(&m, encode_glb_with(&mesh, "test", GlbOptions { quantize: false, meshopt: true }).expect("glb"))
+    std::fs::write(&m, encode_glb_with(&mesh, "test", GlbOptions { meshopt: true, ..Default::default() }).expect("glb"))
         .expect("write");
     assert_valid_gltf(&m);
     let (a, b) = (std::fs::metadata(&q).expect("q").len(), std::fs::metadata(&m).expect("m").len());
@@ -173,6 +173,46 @@ fn meshopt_glb_is_valid_smaller_still_and_decodes_to_the_quantized_mesh() {
     let (a, b) = (sorted(&jm), sorted(&jq));
     let worst = a.iter().zip(&b).flat_map(|(p, q)| (0..3).map(move |k| (p[k] - q[k]).abs())).fold(0.0, f64::max);
     assert!(a.len() == b.len() && worst < 1e-5, "decoded meshopt and quantised positions differ by {worst}");
+}
+
+#[test]
+fn lattice_aligned_quantization_keeps_grid_coordinates_exact_and_compresses_better() {
+    use sgnn_runtime::mesh::{GlbOptions, encode_glb_with, quantization_step};
+    let mesh = demo_room_mesh();
+    let dir = Scratch::new("glb-lattice");
+    let (plain, aligned) = (dir.path("box.glb"), dir.path("lattice.glb"));
+    let lattice = GlbOptions { meshopt: true, lattice: Some(0.04), ..Default::default() };
+    std::fs::write(&plain, encode_glb_with(&mesh, "test", GlbOptions { meshopt: true, ..Default::default() }).expect("glb"))
+        .expect("write");
+    std::fs::write(&aligned, encode_glb_with(&mesh, "test", lattice).expect("glb")).expect("write");
+    assert_valid_gltf(&aligned);
+    let step = f64::from(quantization_step(&mesh, lattice));
+    assert!((step - 0.04 / 64.0).abs() < 1e-9, "1/64 voxel: {step}");
+    let (a, b) = (std::fs::metadata(&plain).expect("plain").len(), std::fs::metadata(&aligned).expect("lattice").len());
+    assert!(b < a, "lattice-aligned {b} bytes vs bounding-box {a}");
+    let Ok(j) = crate::support::read_gltf_independently(&aligned) else { return };
+    let got: Vec<f64> = j["positions"].as_array().expect("positions").iter().map(|v| v.as_f64().expect("number")).collect();
+    // Marching cubes puts two coordinates of every vertex on the voxel grid: they decode exactly
+    // (to the reader's float arithmetic); every coordinate within half a step.
+    let decoded: Vec<[f64; 3]> = got.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    assert_eq!(decoded.len(), mesh.positions.len());
+    let cell = |p: [f64; 3]| p.map(|v| (v / 0.01).floor() as i64);
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<[f64; 3]>> = std::collections::HashMap::new();
+    for q in &decoded {
+        let on_grid = (0..3).filter(|&k| ((q[k] / 0.04).round() * 0.04 - q[k]).abs() < 1e-5).count();
+        assert!(on_grid >= 2, "{q:?} has {on_grid} grid coordinates");
+        grid.entry(cell(*q)).or_default().push(*q);
+    }
+    for p in &mesh.positions {
+        let p = z_up_to_gltf(*p).map(f64::from);
+        let c = cell(p);
+        let nearest = (0..27)
+            .filter_map(|o| grid.get(&[c[0] + o % 3 - 1, c[1] + o / 3 % 3 - 1, c[2] + o / 9 - 1]))
+            .flatten()
+            .map(|q| (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f64::max))
+            .fold(f64::INFINITY, f64::min);
+        assert!(nearest <= 0.5 * step * 1.001 + 1e-6, "{p:?}: the nearest decoded vertex is {nearest} m away");
+    }
 }
 
 /// The demo room fused from 12 frames at 4 cm and meshed (for the compressed-GLB tests).

@@ -44,7 +44,7 @@ fn pad4(buf: &mut Vec<u8>) {
 }
 
 /// How a GLB is stored.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct GlbOptions {
     /// `KHR_mesh_quantization` (listed in `extensionsRequired`): positions as 16-bit integers
     /// on the mesh's bounding box (dequantised by the node's uniform scale and translation, so
@@ -55,12 +55,44 @@ pub struct GlbOptions {
     /// compressed with meshoptimizer's vertex (version 0) and index (version 1) codecs, the
     /// uncompressed layout kept as a fallback buffer without data. Implies `quantize`.
     pub meshopt: bool,
+    /// The voxel size (metres) of the grid the mesh was extracted from, voxel centres at
+    /// `index · size` (marching cubes puts two of the three coordinates of every vertex on it):
+    /// quantised positions then use a power-of-two subdivision of the voxel aligned to the grid
+    /// (1/64 voxel, coarser only where 16 bits do not span the mesh at that step), so grid
+    /// coordinates are exact and the delta codecs see regular values; the error stays at most
+    /// 1/128 voxel. `None`: the bounding box over 65535.
+    pub lattice: Option<f32>,
 }
 
-/// The quantisation step of a quantised GLB of `mesh`, metres: the longest axis of its bounding
-/// box over 65535 (positions decode within half a step per axis; 0 for an empty mesh).
-pub fn quantization_step(mesh: &TriMesh) -> f32 {
-    mesh.bounds().map_or(0.0, |(lo, hi)| (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f32::max) / 65535.0)
+/// The finest subdivision a lattice-aligned quantisation uses: 1/2⁶ of a voxel (finer than
+/// gltfpack's default 14 bits over a room-sized mesh, and what compresses best at that precision).
+const MAX_LATTICE_SUBDIVISION: u32 = 6;
+
+/// The quantisation step (metres) and origin of a quantised GLB of `mesh` in the glTF frame:
+/// positions decode within half a step per axis (step 0 for an empty mesh).
+fn quantization_grid(min: [f32; 3], max: [f32; 3], lattice: Option<f32>) -> (f32, [f32; 3]) {
+    let extent = (0..3).map(|k| max[k] - min[k]).fold(0.0f32, f32::max);
+    if let Some(vs) = lattice.filter(|v| v.is_finite() && *v > 0.0) {
+        for k in (0..=MAX_LATTICE_SUBDIVISION).rev() {
+            let step = vs / (1u32 << k) as f32;
+            let origin = min.map(|m| (m / step).floor() * step);
+            // One step of slack for the aligned origin and rounding.
+            if (0..3).all(|a| (max[a] - origin[a]) / step <= 65534.0) {
+                return (step, origin);
+            }
+        }
+    }
+    (extent / 65535.0, min)
+}
+
+/// The quantisation step of a quantised GLB of `mesh` written with `options`, metres
+/// (positions decode within half a step per axis; 0 for an empty mesh).
+pub fn quantization_step(mesh: &TriMesh, options: GlbOptions) -> f32 {
+    mesh.bounds().map_or(0.0, |(lo, hi)| {
+        let (lo, hi) = (z_up_to_gltf(lo), z_up_to_gltf(hi));
+        let (min, max) = ([0, 1, 2].map(|k| lo[k].min(hi[k])), [0, 1, 2].map(|k| lo[k].max(hi[k])));
+        quantization_grid(min, max, options.lattice).0
+    })
 }
 
 /// Encodes `mesh` (z-up metres) as a GLB in memory: one mesh, node and scene; POSITION with
@@ -131,12 +163,12 @@ pub fn encode_glb_with(mesh: &TriMesh, generator: &str, options: GlbOptions) -> 
     use json::buffer::Target;
 
     // Quantised: one uniform step (so normals are not distorted by the node's scale).
-    let step = (0..3).map(|k| max[k] - min[k]).fold(0.0f32, f32::max) / 65535.0;
+    let (step, origin) = quantization_grid(min, max, options.lattice);
     let step = if step > 0.0 { step } else { 1.0 };
     let (pa, na) = if options.quantize {
         let q: Vec<[u16; 3]> = positions
             .iter()
-            .map(|p| std::array::from_fn(|k| ((p[k] - min[k]) / step).round().clamp(0.0, 65535.0) as u16))
+            .map(|p| std::array::from_fn(|k| ((p[k] - origin[k]) / step).round().clamp(0.0, 65535.0) as u16))
             .collect();
         let (qmin, qmax) = q.iter().fold(([u16::MAX; 3], [0u16; 3]), |(lo, hi), p| {
             (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
@@ -224,7 +256,7 @@ pub fn encode_glb_with(mesh: &TriMesh, generator: &str, options: GlbOptions) -> 
         root.push(json::Node {
             mesh: Some(m),
             name: Some("scene".into()),
-            translation: Some(min),
+            translation: Some(origin),
             scale: Some([step; 3]),
             ..Default::default()
         })
@@ -237,7 +269,11 @@ pub fn encode_glb_with(mesh: &TriMesh, generator: &str, options: GlbOptions) -> 
 
     let (mut json_bytes, bin) = if options.meshopt {
         let value = serde_json::to_value(&root).map_err(|e| e.to_string())?;
-        let (value, packed) = meshopt_compress(value, &bin)?;
+        // Normals through the octahedral filter (EXT_meshopt_compression's `OCTAHEDRAL`: two
+        // 8-bit components per unit vector, which the vertex codec compresses far better).
+        let normal_view = value["accessors"][na.value()]["bufferView"].as_u64();
+        let xyzw: Vec<f32> = normals.iter().flat_map(|n| [n[0], n[1], n[2], 0.0]).collect();
+        let (value, packed) = meshopt_compress(value, &bin, normal_view.map(|v| (v, xyzw.as_slice())))?;
         (serde_json::to_vec(&value).map_err(|e| e.to_string())?, packed)
     } else {
         (json::serialize::to_vec(&root).map_err(|e| e.to_string())?, bin)
@@ -253,14 +289,14 @@ pub fn encode_glb_with(mesh: &TriMesh, generator: &str, options: GlbOptions) -> 
     glb.to_vec().map_err(|e| e.to_string())
 }
 
-/// `mesh` with its triangles in vertex-cache order and its vertices in first-use order
-/// (meshoptimizer's `optimizeVertexCache` and `optimizeVertexFetch`), which is what makes the
+/// `mesh` with its triangles in strip-friendly vertex-cache order and its vertices in first-use
+/// order (meshoptimizer's `optimizeVertexCacheStrip` and `optimizeVertexFetch`, as gltfpack -cc), which is what makes the
 /// meshopt codecs compress well; the same surface, unused vertices dropped.
 fn reorder_for_compression(mesh: &TriMesh) -> Result<TriMesh, String> {
     let n = mesh.positions.len();
     let mut work = meshoptimizer_rs::Workspace::new(meshoptimizer_rs::Limits { max_bytes: usize::MAX, max_work: u64::MAX });
     let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
-    let cached = meshoptimizer_rs::optimize_vertex_cache(&indices, n, &mut work).map_err(|e| e.to_string())?;
+    let cached = meshoptimizer_rs::optimize_vertex_cache_strip(&indices, n, &mut work).map_err(|e| e.to_string())?;
     let remap = meshoptimizer_rs::optimize_vertex_fetch_remap(&cached, n, &mut work).map_err(|e| e.to_string())?;
     let m = remap.vertex_count;
     let mut order = vec![0usize; m];
@@ -282,8 +318,14 @@ fn reorder_for_compression(mesh: &TriMesh) -> Result<TriMesh, String> {
 /// Compresses every buffer view of a one-buffer glTF with `EXT_meshopt_compression`: the new
 /// buffer 0 holds the compressed streams, buffer 1 is the fallback (the uncompressed layout,
 /// without data) that the views now point into.
-fn meshopt_compress(mut root: serde_json::Value, bin: &[u8]) -> Result<(serde_json::Value, Vec<u8>), String> {
-    use meshoptimizer_rs::codec::{IndexEncoding, VertexEncoding, encode_index_buffer_generic, encode_vertex_buffer};
+fn meshopt_compress(
+    mut root: serde_json::Value,
+    bin: &[u8],
+    octahedral: Option<(u64, &[f32])>,
+) -> Result<(serde_json::Value, Vec<u8>), String> {
+    use meshoptimizer_rs::codec::{
+        IndexEncoding, VertexEncoding, encode_filter_oct, encode_index_buffer_generic, encode_vertex_buffer,
+    };
     const EXT: &str = "EXT_meshopt_compression";
     let mut work = meshoptimizer_rs::Workspace::new(meshoptimizer_rs::Limits { max_bytes: usize::MAX, max_work: u64::MAX });
     let index_type: std::collections::HashMap<u64, u64> = root["accessors"]
@@ -291,6 +333,7 @@ fn meshopt_compress(mut root: serde_json::Value, bin: &[u8]) -> Result<(serde_js
         .map(|a| a.iter().filter_map(|x| Some((x["bufferView"].as_u64()?, x["componentType"].as_u64()?))).collect())
         .unwrap_or_default();
     let mut packed: Vec<u8> = Vec::new();
+    let mut filters: Vec<usize> = Vec::new();
     let views = root["bufferViews"].as_array_mut().ok_or("no buffer views")?;
     for (i, v) in views.iter_mut().enumerate() {
         let off = v["byteOffset"].as_u64().unwrap_or(0) as usize;
@@ -312,6 +355,16 @@ fn meshopt_compress(mut root: serde_json::Value, bin: &[u8]) -> Result<(serde_js
             let stride = v["byteStride"].as_u64().ok_or("an attribute view without a stride")? as usize;
             let count = len / stride.max(1);
             let e = VertexEncoding::new(0, 0).map_err(|e| e.to_string())?;
+            let filtered = match octahedral {
+                Some((view, xyzw)) if view == i as u64 && stride == 4 && xyzw.len() == 4 * count => {
+                    Some(encode_filter_oct(count, 4, 8, xyzw, &mut work).map_err(|e| e.to_string())?)
+                }
+                _ => None,
+            };
+            let data = filtered.as_deref().unwrap_or(data);
+            if filtered.is_some() {
+                filters.push(i);
+            }
             (encode_vertex_buffer(data, count, stride, e, &mut work).map_err(|e| e.to_string())?, stride, count, "ATTRIBUTES")
         };
         pad4(&mut packed);
@@ -321,6 +374,9 @@ fn meshopt_compress(mut root: serde_json::Value, bin: &[u8]) -> Result<(serde_js
         v["extensions"] = serde_json::json!({ EXT: {
             "buffer": 0, "byteOffset": at, "byteLength": encoded.len(), "byteStride": stride, "count": count, "mode": mode,
         }});
+        if filters.contains(&i) {
+            v["extensions"][EXT]["filter"] = "OCTAHEDRAL".into();
+        }
     }
     pad4(&mut packed);
     root["buffers"] = serde_json::json!([

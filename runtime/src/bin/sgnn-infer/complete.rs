@@ -153,7 +153,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     };
     let seconds_mesh = t.elapsed().as_secs_f64();
     spin.set_message("writing");
-    write_mesh_with(&a.output, &ext, &mesh, a.compress)?;
+    write_mesh_with(&a.output, &ext, &mesh, a.compress, Some(voxel))?;
     if let Some(p) = &a.save_tsdf {
         let src = json!({ "input": source, "model": a.model.display().to_string(), "generator": crate::mesh::GENERATOR });
         write_tsdf(p, out_volume, src)?;

@@ -61,11 +61,18 @@ pub fn budget_row(r: &SimplifyReport, voxel: f32) -> (&'static str, String) {
 }
 
 pub fn write_mesh(path: &Path, ext: &str, mesh: &TriMesh) -> anyhow::Result<()> {
-    write_mesh_with(path, ext, mesh, CompressArg::None)
+    write_mesh_with(path, ext, mesh, CompressArg::None, None)
 }
 
-/// [`write_mesh`] with `--compress` (GLB only).
-pub fn write_mesh_with(path: &Path, ext: &str, mesh: &TriMesh, compress: CompressArg) -> anyhow::Result<()> {
+/// [`write_mesh`] with `--compress` (GLB only); `voxel_size`: the grid the mesh was extracted
+/// from (quantisation aligned to it).
+pub fn write_mesh_with(
+    path: &Path,
+    ext: &str,
+    mesh: &TriMesh,
+    compress: CompressArg,
+    voxel_size: Option<f32>,
+) -> anyhow::Result<()> {
     match ext {
         "ply" if compress != CompressArg::None => {
             anyhow::bail!("{}: --compress applies to .glb output", path.display())
@@ -75,7 +82,11 @@ pub fn write_mesh_with(path: &Path, ext: &str, mesh: &TriMesh, compress: Compres
             path,
             mesh,
             GENERATOR,
-            GlbOptions { quantize: compress == CompressArg::Quantize, meshopt: compress == CompressArg::Meshopt },
+            GlbOptions {
+                quantize: compress == CompressArg::Quantize,
+                meshopt: compress == CompressArg::Meshopt,
+                lattice: voxel_size,
+            },
         )?,
     }
     Ok(())
@@ -108,7 +119,7 @@ pub fn run(a: MeshArgs, quiet: bool) -> anyhow::Result<()> {
     let (mesh, simplified) = apply_budget(mesh, a.max_triangles, voxel)?;
     let seconds_mesh = t.elapsed().as_secs_f64();
     spin.set_message("writing");
-    write_mesh_with(&a.output, &ext, &mesh, a.compress)?;
+    write_mesh_with(&a.output, &ext, &mesh, a.compress, Some(voxel))?;
     spin.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
     let peak = peak_rss_bytes();
