@@ -18,9 +18,12 @@ pub const THREE_VERSION: &str = include_str!("../../../assets/three/VERSION");
 /// The largest GLB a page embeds (base64 makes it a third larger in the page).
 const MAX_GLB_BYTES: u64 = 512 << 20;
 
-/// The modules of the page: import-map name, source, and the relative imports rewritten to
-/// import-map names (a `data:` module has no base URL to resolve them against).
-const MODULES: [(&str, &str, &[(&str, &str)]); 6] = [
+/// One module of the page: its import-map name, its source, and the relative imports rewritten
+/// to import-map names (a `data:` module has no base URL to resolve them against).
+type Module = (&'static str, &'static str, &'static [(&'static str, &'static str)]);
+
+/// The modules of the page.
+const MODULES: [Module; 6] = [
     ("three-core", include_str!("../../../assets/three/three.core.min.js"), &[]),
     ("three", include_str!("../../../assets/three/three.module.min.js"), &[("\"./three.core.min.js\"", "\"three-core\"")]),
     (
