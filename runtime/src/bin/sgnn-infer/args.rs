@@ -110,9 +110,9 @@ pub struct CompleteArgs {
     /// (1 = seen in the input, 0 = completed).
     #[arg(long)]
     pub attributes: bool,
-    /// GLB storage: `none` (float), `quantize` (KHR_mesh_quantization; position error at most
-    /// half of extent/65535) or `meshopt` (the quantisation, compressed with
-    /// EXT_meshopt_compression).
+    /// GLB storage: `none` (float), `quantize` (KHR_mesh_quantization: 16-bit positions on 1/64
+    /// of the voxel grid, error at most 1/128 voxel for meshes up to 1024 voxels across, coarser
+    /// steps beyond) or `meshopt` (the quantisation, compressed with EXT_meshopt_compression).
     #[arg(long, value_enum, default_value_t = CompressArg::None)]
     pub compress: CompressArg,
     /// Simplify the mesh to at most N triangles (quadric error; open borders and the
@@ -252,9 +252,9 @@ pub struct MeshArgs {
     /// Vertex colours.
     #[arg(long, value_enum, default_value_t = ColorArg::None)]
     pub color: ColorArg,
-    /// GLB storage: `none` (float), `quantize` (KHR_mesh_quantization; position error at most
-    /// half of extent/65535) or `meshopt` (the quantisation, compressed with
-    /// EXT_meshopt_compression).
+    /// GLB storage: `none` (float), `quantize` (KHR_mesh_quantization: 16-bit positions on 1/64
+    /// of the voxel grid, error at most 1/128 voxel for meshes up to 1024 voxels across, coarser
+    /// steps beyond) or `meshopt` (the quantisation, compressed with EXT_meshopt_compression).
     #[arg(long, value_enum, default_value_t = CompressArg::None)]
     pub compress: CompressArg,
     /// Simplify the mesh to at most N triangles (quadric error; open borders and the
