@@ -201,8 +201,21 @@ impl CompletionRule {
                 *k &= p;
             }
         }
+        // A kept completion voxel's surface must stay closed: a removed voxel next to a kept
+        // completion voxel of the other sign (a zero crossing between them) is kept too, so the
+        // rule trims at most one voxel past the surfaces it keeps instead of opening them (the
+        // floor under a table whose crossing lies just below the observed floor's band).
+        let completed: rustc_hash::FxHashMap<[i32; 3], f32> =
+            predicted.iter().zip(&unobserved).filter(|&(p, &u)| u && kept[grid.index(p.0)]).map(|(p, _)| (p.0, p.1)).collect();
+        let closes = |v: [i32; 3], sdf: f32| {
+            (0..6).any(|n| {
+                let mut w = v;
+                w[n / 2] += if n % 2 == 0 { 1 } else { -1 };
+                completed.get(&w).is_some_and(|&t| (t > 0.0) != (sdf > 0.0))
+            })
+        };
         for (&(v, sdf, weight), &unobs) in predicted.iter().zip(&unobserved) {
-            if !unobs || kept[grid.index(v)] {
+            if !unobs || kept[grid.index(v)] || closes(v, sdf) {
                 out.set_fused(v, sdf, weight).map_err(|_| CompletionRuleError::Grids(vp, vi))?;
             } else {
                 stats.removed += 1;
@@ -403,8 +416,9 @@ mod tests {
         };
         let observed = |x: VoxelValue| x.known_state() != KnownState::Unobserved;
         let held = |x: VoxelValue| x != VoxelValue::Unobserved;
-        predicted
-            .into_iter()
+        let first: Vec<[i32; 3]> = predicted
+            .iter()
+            .copied()
             .filter(|&v| {
                 let passes = |kind: RuleKind, limit: f32| {
                     LINE_DIRECTIONS.iter().any(|&d| {
@@ -424,6 +438,19 @@ mod tests {
                 input.get(v) != VoxelValue::Unobserved
                     || (rule.gap_m.is_none_or(|m| passes(RuleKind::Gap, m / vs))
                         && rule.reach_m.is_none_or(|m| passes(RuleKind::Reach, m / vs)))
+            })
+            .collect();
+        // Then the voxels that close a kept completion voxel's surface.
+        let kept: std::collections::HashSet<[i32; 3]> = first.iter().copied().collect();
+        let sdf = |v: [i32; 3]| prediction.sdf(v).unwrap_or(0.0);
+        predicted
+            .into_iter()
+            .filter(|&v| {
+                kept.contains(&v)
+                    || [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]].iter().any(|d| {
+                        let w = [v[0] + d[0], v[1] + d[1], v[2] + d[2]];
+                        kept.contains(&w) && input.get(w) == VoxelValue::Unobserved && (sdf(w) > 0.0) != (sdf(v) > 0.0)
+                    })
             })
             .collect()
     }
@@ -520,6 +547,30 @@ mod tests {
         // The hole lies 4 voxels below the carved air: reachable straight up, not within 3 voxels.
         let (_, short) = rule(RuleKind::Reach, 3.5).apply(&pred, &input, &Default::default()).unwrap();
         assert_eq!(short.removed, 8 * 20 + 36);
+    }
+
+    #[test]
+    fn a_kept_surface_stays_closed_below_the_observed_band() {
+        // An observed floor (z = 0 near the surface, z = −1 within a voxel, z = −2 behind it) with
+        // a 4 × 4 hole; the prediction's floor in the hole crosses zero between z = −1 and z = −2.
+        let (mut input, mut pred) = (volume(), volume());
+        for y in 0..12 {
+            for x in 0..12 {
+                let hole = (4..8).contains(&x) && (4..8).contains(&y);
+                for (z, s) in [(1, 1.2), (0, 0.2), (-1, -0.8), (-2, -1.8)] {
+                    if !hole {
+                        input.set_fused([x, y, z], s, 1.0).unwrap();
+                    }
+                    pred.set_fused([x, y, z], s + 0.9, 1.0).unwrap();
+                }
+            }
+        }
+        let (kept, stats) = rule(RuleKind::Gap, 10.0).apply(&pred, &input, &Default::default()).unwrap();
+        // z = −2 in the hole is bridged by nothing (the band behind the floor is not an
+        // observation) but closes the kept surface between z = −1 and z = −2.
+        assert_eq!((stats.unobserved_predicted, stats.removed), (64, 0));
+        assert!(kept.sdf([5, 5, -2]).is_some());
+        assert_eq!(kept.observed_voxels(), reference(&rule(RuleKind::Gap, 10.0), &pred, &input));
     }
 
     #[test]
