@@ -246,6 +246,16 @@ fn crafted_inputs_fail_before_taking_memory() {
         &run_infer(&["complete", s(&scan), "-m", s(&model), "-o", s(&glb), "--max-memory", "1K"]),
         &["memory budget of 1.0 KiB"],
     );
+    // Fusion itself stays within the budget: the frame that would exceed it is named, nothing
+    // is written (checked before its blocks are allocated).
+    let tsdf = out.join("f.tsdf");
+    fails(
+        &run_infer(&["fuse", s(&scan), "-o", s(&tsdf), "--max-memory", "64K"]),
+        &["frame", "memory budget of 64.0 KiB", "--frames"],
+    );
+    let o = run_infer(&["fuse", s(&scan), "-o", s(&tsdf), "--max-memory", "1G"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::remove_file(&tsdf).expect("remove");
     // A malformed size is a usage error (clap's exit code 2), named.
     let o = run_infer(&["complete", s(&scan), "-m", s(&model), "-o", s(&glb), "--max-memory", "lots"]);
     assert_eq!(o.status.code(), Some(2));

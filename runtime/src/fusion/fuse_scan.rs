@@ -33,6 +33,14 @@ pub enum FuseScanError {
         /// The voxel size, metres.
         voxel_size: f32,
     },
+    /// The volumes would exceed the memory budget.
+    #[error("frame {frame}: {source}")]
+    Budget {
+        /// The frame that would have exceeded it.
+        frame: String,
+        /// The budget's verdict.
+        source: crate::BudgetError,
+    },
     /// The selection chose no frame.
     #[error("frame selection {selection} keeps none of the {available} frames with valid poses")]
     NoFrames {
@@ -78,12 +86,26 @@ pub fn fuse_scan(
 
 /// Fuses the same frames into one volume per entry of `params` (e.g. two voxel sizes), decoding
 /// each depth image once. Each volume is what [`fuse_scan`] with its parameters gives; the
-/// reports share the decoding time.
+/// reports share the decoding time. The volumes together stay within the machine's default
+/// memory budget ([`fuse_scan_multi_within`] takes another).
 pub fn fuse_scan_multi(
     scan: &Scan,
     selection: &FrameSelection,
     params: &[FusionParams],
     alignment: UpAlignment,
+    progress: &ProgressBar,
+) -> Result<Vec<(TsdfVolume, FusionReport)>, FuseScanError> {
+    fuse_scan_multi_within(scan, selection, params, alignment, &crate::MemoryBudget::default(), progress)
+}
+
+/// [`fuse_scan_multi`] with the volumes together held within `budget`: a frame whose new blocks
+/// would exceed it ends the fusion with [`FuseScanError::Budget`] before they are allocated.
+pub fn fuse_scan_multi_within(
+    scan: &Scan,
+    selection: &FrameSelection,
+    params: &[FusionParams],
+    alignment: UpAlignment,
+    budget: &crate::MemoryBudget,
     progress: &ProgressBar,
 ) -> Result<Vec<(TsdfVolume, FusionReport)>, FuseScanError> {
     let mut integrators = params.iter().map(|&p| Integrator::new(p, alignment)).collect::<Result<Vec<_>, _>>()?;
@@ -110,13 +132,27 @@ pub fn fuse_scan_multi(
                 seconds_integrate[0] += dt;
                 f
             });
-            for (integrator, seconds) in integrators.iter_mut().zip(&mut seconds_integrate) {
+            let used: Vec<u64> = integrators.iter().map(Integrator::memory_bytes).collect();
+            let total: u64 = used.iter().sum();
+            for (j, (integrator, seconds)) in integrators.iter_mut().zip(&mut seconds_integrate).enumerate() {
+                integrator.set_memory_limit(budget.bytes().saturating_sub(total - used[j]));
                 let t = Instant::now();
                 match &prepared {
                     Some(frame) => integrator.integrate_prepared(frame, &scan.frames[i].pose),
                     None => integrator.integrate(image, &scan.intrinsics, &scan.frames[i].pose),
                 }
                 *seconds += t.elapsed().as_secs_f64();
+                if let Some(needed) = integrator.over_limit() {
+                    let what = format!("the TSDF volume{} fused so far", if used.len() > 1 { "s" } else { "" });
+                    let hint = "fuse fewer frames (--frames), use larger voxels, check for stray poses (sgnn-infer info), or raise --max-memory";
+                    let source = crate::BudgetError {
+                        what,
+                        needed: needed + (total - used[j]),
+                        budget: budget.bytes(),
+                        hint: hint.into(),
+                    };
+                    return Err(FuseScanError::Budget { frame: scan.frames[i].name.clone(), source });
+                }
                 if integrator.out_of_range_blocks() > 0 {
                     let voxel_size = integrator.params().voxel_size;
                     return Err(FuseScanError::OutOfRange {

@@ -98,7 +98,16 @@ pub struct Integrator {
     timings: IntegrationTimings,
     /// Blocks a frame's band or carving reached beyond [`super::VOXEL_RANGE`] (not fused).
     out_of_range: u64,
+    /// The memory the volume may take, bytes ([`Integrator::set_memory_limit`]).
+    memory_limit: u64,
+    /// The bytes the first frame refused for the limit would have brought the volume to.
+    over_limit: Option<u64>,
 }
+
+/// Bytes one allocated block takes (its entry, free bits and bookkeeping, and its hash slot).
+pub const BLOCK_BYTES: u64 = std::mem::size_of::<Block>() as u64 + 16;
+/// Bytes the distances and weights of one block in a truncation band take.
+pub const BAND_BYTES: u64 = std::mem::size_of::<super::block::BandData>() as u64;
 
 /// Seconds spent in each phase of [`Integrator::integrate`], summed over frames.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
@@ -275,7 +284,29 @@ impl Integrator {
             frames: 0,
             timings: IntegrationTimings::default(),
             out_of_range: 0,
+            memory_limit: u64::MAX,
+            over_limit: None,
         })
+    }
+
+    /// Limits the memory of the volume to `bytes`: a frame whose new blocks would take the
+    /// volume past it is not fused, and [`Integrator::over_limit`] reports it (checked before
+    /// the blocks are allocated, from the frame's block keys).
+    pub fn set_memory_limit(&mut self, bytes: u64) {
+        self.memory_limit = bytes;
+    }
+
+    /// The bytes the volume's blocks take now ([`BLOCK_BYTES`] each, [`BAND_BYTES`] more for
+    /// each block holding distances).
+    pub fn memory_bytes(&self) -> u64 {
+        let blocks = self.volume.blocks();
+        let bands = blocks.par_iter().filter(|b| b.band.is_some()).count() as u64;
+        blocks.len() as u64 * BLOCK_BYTES + bands * BAND_BYTES
+    }
+
+    /// If a frame was refused for the memory limit: the bytes it would have brought the volume to.
+    pub fn over_limit(&self) -> Option<u64> {
+        self.over_limit
     }
 
     /// The parameters.
@@ -368,6 +399,16 @@ impl Integrator {
             Vec::new()
         };
 
+        if self.memory_limit < u64::MAX {
+            // An upper bound: every key not yet allocated becomes a block, every band key gets
+            // distances.
+            let new = band_keys.iter().chain(&carve_keys).filter(|&&k| !self.volume.has_block_key(k)).count() as u64;
+            let needed = self.memory_bytes() + new * BLOCK_BYTES + band_keys.len() as u64 * BAND_BYTES;
+            if needed > self.memory_limit {
+                self.over_limit.get_or_insert(needed);
+                return;
+            }
+        }
         let t3 = std::time::Instant::now();
         let stamp = self.frames;
         for &key in &band_keys {

@@ -96,6 +96,11 @@ impl TsdfVolume {
         Some(&self.blocks[i as usize])
     }
 
+    /// True if the block with key `key` is allocated.
+    pub(crate) fn has_block_key(&self, key: u64) -> bool {
+        self.index.contains_key(&key)
+    }
+
     /// The index of the block with key `key`, allocating it if needed.
     pub(crate) fn block_index_or_insert(&mut self, key: u64) -> usize {
         let blocks = &mut self.blocks;

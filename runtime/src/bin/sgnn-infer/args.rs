@@ -202,6 +202,10 @@ pub struct FuseArgs {
     /// the scan; by default such stray poses (tracking jumps) are skipped and counted.
     #[arg(long)]
     pub keep_stray: bool,
+    /// Memory the volume may take, e.g. `4G` or `512M` (default: half the machine's memory); a
+    /// frame that would take it further ends the fusion with an error naming the frame.
+    #[arg(long, value_name = "SIZE", value_parser = parse_budget)]
+    pub max_memory: Option<sgnn_runtime::MemoryBudget>,
     /// Write a JSON summary here as well.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,

@@ -8,7 +8,7 @@ use sgnn_runtime::bundle::{
     Bundle, annotate_blended, annotate_mesh, blend_completion, complete_volume, complete_volume_chunked, input_surface_areas,
     surface_areas, voxel_ratio,
 };
-use sgnn_runtime::fusion::{FusionParams, fuse_scan_multi};
+use sgnn_runtime::fusion::{FusionParams, fuse_scan_multi_within};
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
 use sgnn_runtime::tsdf::{read_tsdf, write_tsdf};
 
@@ -68,7 +68,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             all.push(FusionParams { voxel_size, ..params });
         }
         let bar = progress(quiet, "fusing");
-        let mut fused = fuse_scan_multi(&scan, &selection, &all, up, &bar).context("fusion failed")?;
+        let mut fused = fuse_scan_multi_within(&scan, &selection, &all, up, &bundle.budget, &bar).context("fusion failed")?;
         bar.finish_and_clear();
         anyhow::ensure!(
             !(a.raw && k > 1),

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context, anyhow, bail};
 use serde_json::json;
-use sgnn_runtime::fusion::{FusionParams, TsdfVolume, fuse_scan};
+use sgnn_runtime::fusion::{FusionParams, TsdfVolume, fuse_scan_multi_within};
 use sgnn_runtime::geometry::{UpAlignment, Vec3};
 use sgnn_runtime::scan::{
     FrameSelection, Scan, ScanLayout, ScanOptions, UpEstimate, estimate_scan_up, freiburg_camera, read_camera_matrix,
@@ -161,7 +161,11 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
     let up = choose_up(a.up.as_deref(), false, &scan, &selection)?;
     let alignment = up.alignment;
     let bar = progress(quiet, "fusing");
-    let (volume, report) = fuse_scan(&scan, &selection, params, alignment, &bar).context("fusion failed")?;
+    let budget = a.max_memory.unwrap_or_default();
+    let (volume, report) = fuse_scan_multi_within(&scan, &selection, &[params], alignment, &budget, &bar)
+        .context("fusion failed")?
+        .pop()
+        .context("fusion returned no volume")?;
     bar.finish_and_clear();
     let k = &scan.intrinsics;
     let source = json!({
