@@ -102,6 +102,8 @@ pub struct Integrator {
     memory_limit: u64,
     /// The bytes the first frame refused for the limit would have brought the volume to.
     over_limit: Option<u64>,
+    /// [`Integrator::memory_bytes`], counted once after each frame.
+    bytes: u64,
 }
 
 /// Bytes one allocated block takes (its entry, free bits and bookkeeping, and its hash slot).
@@ -286,6 +288,7 @@ impl Integrator {
             out_of_range: 0,
             memory_limit: u64::MAX,
             over_limit: None,
+            bytes: 0,
         })
     }
 
@@ -299,6 +302,11 @@ impl Integrator {
     /// The bytes the volume's blocks take now ([`BLOCK_BYTES`] each, [`BAND_BYTES`] more for
     /// each block holding distances).
     pub fn memory_bytes(&self) -> u64 {
+        self.bytes
+    }
+
+    /// Counts the volume's blocks for [`Integrator::memory_bytes`].
+    fn count_bytes(&self) -> u64 {
         let blocks = self.volume.blocks();
         let bands = blocks.par_iter().filter(|b| b.band.is_some()).count() as u64;
         blocks.len() as u64 * BLOCK_BYTES + bands * BAND_BYTES
@@ -432,6 +440,7 @@ impl Integrator {
             }
         });
         self.frames += 1;
+        self.bytes = self.count_bytes();
         self.out_of_range += dropped.into_inner();
         let t4 = std::time::Instant::now();
         let tm = &mut self.timings;
