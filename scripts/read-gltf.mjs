@@ -3,7 +3,8 @@
 // scripts/test.sh into .tools/node_modules): an independent decoder for the tests, including
 // KHR_mesh_quantization and EXT_meshopt_compression (meshoptimizer's own decoder from npm).
 // Prints one JSON object: {"extensionsRequired": [...], "vertices": N, "triangles": N,
-// "positions": [x, y, z, ...] in world space (node transforms applied), "normals": [...]}.
+// "positions": [x, y, z, ...] in world space (node transforms applied), "normals": [...],
+// "colors": [r, g, b, ...] (COLOR_0 decoded to floats, linear; empty without it)}.
 // Exit code 2 when the packages are missing.
 import path from "node:path";
 import { fileURLToPath, pathToFileURL } from "node:url";
@@ -43,14 +44,14 @@ if (meshopt) {
 }
 const doc = await io.read(file);
 const root = doc.getRoot();
-const positions = [], normals = [];
+const positions = [], normals = [], colors = [];
 let vertices = 0, triangles = 0;
 for (const node of root.listNodes()) {
   const mesh = node.getMesh();
   if (!mesh) continue;
   const m = node.getWorldMatrix();
   for (const prim of mesh.listPrimitives()) {
-    const p = prim.getAttribute("POSITION"), n = prim.getAttribute("NORMAL");
+    const p = prim.getAttribute("POSITION"), n = prim.getAttribute("NORMAL"), c = prim.getAttribute("COLOR_0");
     const idx = prim.getIndices();
     vertices += p.getCount();
     triangles += (idx ? idx.getCount() : p.getCount()) / 3;
@@ -62,8 +63,13 @@ for (const node of root.listNodes()) {
         n.getElement(i, v);
         normals.push(v[0], v[1], v[2]);
       }
+      if (c) {
+        const rgba = [0, 0, 0, 0];
+        c.getElement(i, rgba);
+        colors.push(rgba[0], rgba[1], rgba[2]);
+      }
     }
   }
 }
 const required = root.listExtensionsRequired().map((e) => e.extensionName);
-console.log(JSON.stringify({ extensionsRequired: required, vertices, triangles, positions, normals }));
+console.log(JSON.stringify({ extensionsRequired: required, vertices, triangles, positions, normals, colors }));

@@ -9,12 +9,12 @@ use sgnn_runtime::scan::{DepthImage, ScanLayout};
 use crate::readers::{demo_frames, write_fixture, write_raw_png};
 use crate::support::{Scratch, assert_valid_gltf, run_infer, stderr, stdout};
 
-fn ok(o: &Output) {
+pub fn ok(o: &Output) {
     assert!(o.status.success(), "exit {:?}\nstdout: {}\nstderr: {}", o.status.code(), stdout(o), stderr(o));
 }
 
 /// A failure: exit code ≠ 0, no panic, the error mentions every one of `needles`.
-fn fails(o: &Output, needles: &[&str]) {
+pub fn fails(o: &Output, needles: &[&str]) {
     let err = stderr(o);
     assert!(!o.status.success(), "succeeded but should fail; stdout: {}", stdout(o));
     assert_eq!(o.status.code(), Some(1), "exit code: {err}");
@@ -24,7 +24,7 @@ fn fails(o: &Output, needles: &[&str]) {
     }
 }
 
-fn s(p: &Path) -> &str {
+pub fn s(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
 

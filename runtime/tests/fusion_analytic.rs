@@ -30,7 +30,7 @@ fn sphere_scene() -> (AnalyticScene, Vec3, f64) {
     // Off the voxel lattice on purpose; radius 15 voxels at 2 cm.
     let centre = Vec3::new(0.013, -0.027, 0.031);
     let radius = 0.3;
-    (AnalyticScene { shapes: vec![Shape::Sphere { centre, radius }] }, centre, radius)
+    (AnalyticScene::new(vec![Shape::Sphere { centre, radius }]), centre, radius)
 }
 
 /// Noise-free depth from 46 views all around: within 1 voxel of the surface the point-to-plane
@@ -92,7 +92,7 @@ fn sphere_known_state() {
 fn box_fusion_matches_exact_distance() {
     let centre = Vec3::new(0.011, 0.007, -0.013);
     let half = Vec3::new(0.25, 0.15, 0.1);
-    let scene = AnalyticScene { shapes: vec![Shape::Cuboid { centre, half }] };
+    let scene = AnalyticScene::new(vec![Shape::Cuboid { centre, half }]);
     let params = FusionParams::default();
     let volume = fuse_scene(&scene, &orbit(centre.to_array(), 1.1), params);
     let vs = params.voxel_size as f64;

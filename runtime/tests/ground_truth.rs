@@ -11,7 +11,7 @@ use crate::support::{fuse_scene, orbit};
 #[test]
 fn ground_truth_is_the_exact_distance_with_known_state() {
     let centre = Vec3::new(0.013, -0.027, 0.031);
-    let scene = AnalyticScene { shapes: vec![Shape::Sphere { centre, radius: 0.3 }] };
+    let scene = AnalyticScene::new(vec![Shape::Sphere { centre, radius: 0.3 }]);
     let grid = VoxelGrid { voxel_size: 0.02, alignment: UpAlignment::NONE };
     let gt = scene.ground_truth_volume(grid, 3.0, [-0.6, -0.6, -0.6], [0.6, 0.6, 0.6]).expect("gt");
     let vs = 0.02f64;

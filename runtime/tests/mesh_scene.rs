@@ -36,7 +36,7 @@ fn bvh_ray_casting_matches_the_analytic_renderer() {
         (v(1.2, 1.0, 0.4), v(0.3, 0.4, 0.4)),
         (v(3.0, 2.2, 0.8), v(0.2, 0.3, 0.8)),
     ];
-    let scene = AnalyticScene { shapes: boxes.iter().map(|&(centre, half)| Shape::Cuboid { centre, half }).collect() };
+    let scene = AnalyticScene::new(boxes.iter().map(|&(centre, half)| Shape::Cuboid { centre, half }).collect());
     let mut mesh = TriMesh::default();
     for &(c, h) in &boxes {
         box_mesh(&mut mesh, c, h);

@@ -9,7 +9,7 @@ use crate::support::{fuse_scene, orbit};
 
 fn sphere_mesh(radius: f64, voxel: f32) -> (TriMesh, Vec3) {
     let centre = Vec3::new(0.013, -0.027, 0.031);
-    let scene = AnalyticScene { shapes: vec![Shape::Sphere { centre, radius }] };
+    let scene = AnalyticScene::new(vec![Shape::Sphere { centre, radius }]);
     let params = FusionParams { voxel_size: voxel, ..FusionParams::default() };
     let volume = fuse_scene(&scene, &orbit(centre.to_array(), (radius * 4.0).max(1.0)), params);
     (marching_cubes(&volume).expect("in range"), centre)

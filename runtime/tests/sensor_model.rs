@@ -10,7 +10,7 @@ use crate::support::{camera, look};
 
 /// A large wall facing the camera at distance `z` (camera at the origin looking along +x).
 fn wall(z: f64) -> AnalyticScene {
-    AnalyticScene { shapes: vec![Shape::Cuboid { centre: Vec3::new(z + 0.5, 0.0, 0.0), half: Vec3::new(0.5, 20.0, 20.0) }] }
+    AnalyticScene::new(vec![Shape::Cuboid { centre: Vec3::new(z + 0.5, 0.0, 0.0), half: Vec3::new(0.5, 20.0, 20.0) }])
 }
 
 #[test]
@@ -64,7 +64,7 @@ fn range_limits_grazing_angles_and_edges_drop_out() {
     assert!(out.depth.iter().all(|&d| d == 0.0), "beyond 4 m is invalid");
     // A floor seen at a shallow angle: the far part (grazing) drops out, the near part stays.
     let floor =
-        AnalyticScene { shapes: vec![Shape::Cuboid { centre: Vec3::new(0.0, 0.0, -0.5), half: Vec3::new(20.0, 20.0, 0.5) }] };
+        AnalyticScene::new(vec![Shape::Cuboid { centre: Vec3::new(0.0, 0.0, -0.5), half: Vec3::new(20.0, 20.0, 0.5) }]);
     let pose = look([0.0, 0.0, 0.5], [3.0, 0.0, 0.0]);
     let clean = floor.render_depth(&k, &pose, 10.0);
     let model = SensorModel { edge_dropout: 0.0, ..SensorModel::default() };
@@ -81,6 +81,7 @@ fn range_limits_grazing_angles_and_edges_drop_out() {
     assert_eq!(valid(&out, horizon_rows), 0, "grazing floor dropped");
     // A box in front of a wall: pixels on the box's silhouette drop out with probability ~0.5.
     let scene = AnalyticScene {
+        albedo: Vec::new(),
         shapes: vec![
             Shape::Cuboid { centre: Vec3::new(3.5, 0.0, 0.0), half: Vec3::new(0.5, 20.0, 20.0) },
             Shape::Cuboid { centre: Vec3::new(1.5, 0.0, 0.0), half: Vec3::new(0.1, 0.3, 0.3) },
@@ -113,6 +114,7 @@ fn rendered_depth_lies_on_the_surface() {
     let k = camera();
     let v = Vec3::new;
     let scene = AnalyticScene {
+        albedo: Vec::new(),
         shapes: vec![
             Shape::Room { centre: v(0.0, 0.0, 1.3), half: v(2.5, 2.0, 1.3) },
             Shape::Sphere { centre: v(1.0, 0.5, 0.4), radius: 0.4 },
@@ -158,7 +160,7 @@ fn rendered_depth_lies_on_the_surface() {
 fn trajectories_stay_in_the_room_and_see_it() {
     use sgnn_runtime::scene::TrajectoryConfig;
     let (lo, hi) = (Vec3::new(-2.0, -1.5, 0.0), Vec3::new(2.5, 1.5, 2.6));
-    let scene = AnalyticScene { shapes: vec![Shape::Room { centre: (lo + hi) * 0.5, half: (hi - lo) * 0.5 }] };
+    let scene = AnalyticScene::new(vec![Shape::Room { centre: (lo + hi) * 0.5, half: (hi - lo) * 0.5 }]);
     let cfg = TrajectoryConfig::default();
     let k = camera();
     let walk = cfg.handheld(lo, hi, 60, &mut SplitMix64::new(4));

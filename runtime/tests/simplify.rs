@@ -12,7 +12,7 @@ use crate::support::{Scratch, assert_valid_gltf, fuse_scene, orbit};
 fn a_sphere_simplified_to_a_tenth_stays_on_the_sphere() {
     let (radius, voxel) = (0.3, 0.02);
     let centre = Vec3::new(0.013, -0.027, 0.031);
-    let scene = AnalyticScene { shapes: vec![Shape::Sphere { centre, radius }] };
+    let scene = AnalyticScene::new(vec![Shape::Sphere { centre, radius }]);
     let volume =
         fuse_scene(&scene, &orbit(centre.to_array(), 1.2), FusionParams { voxel_size: voxel, ..FusionParams::default() });
     let mesh = marching_cubes(&volume).expect("in range");

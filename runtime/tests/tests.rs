@@ -9,6 +9,7 @@ mod support;
 mod atomic_output;
 mod blend;
 mod cli;
+mod color;
 mod free_space;
 mod fusion_analytic;
 mod fuzz;

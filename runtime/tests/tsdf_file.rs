@@ -9,7 +9,7 @@ use crate::support::{Scratch, fuse_scene, orbit};
 
 fn small_volume() -> sgnn_runtime::fusion::TsdfVolume {
     let centre = Vec3::new(0.0, 0.0, 0.0);
-    let scene = AnalyticScene { shapes: vec![Shape::Sphere { centre, radius: 0.1 }] };
+    let scene = AnalyticScene::new(vec![Shape::Sphere { centre, radius: 0.1 }]);
     let params = FusionParams::default();
     fuse_scene(&scene, &orbit(centre.to_array(), 0.6)[..8], params)
 }

@@ -63,6 +63,49 @@ impl Default for BandData {
     }
 }
 
+/// Colours of a block near a surface, fused beside its distances.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColorData {
+    /// Running weighted average of the observed **linear** RGB per voxel, `0..=65535` for `0..=1`.
+    pub rgb: [[u16; 3]; BLOCK_VOXELS],
+    /// Accumulated colour weight per voxel (the distance's observation weights, summed over the
+    /// frames whose colour image saw the voxel); 0 = no colour.
+    pub weight: [f32; BLOCK_VOXELS],
+}
+
+impl Default for ColorData {
+    fn default() -> Self {
+        ColorData { rgb: [[0; 3]; BLOCK_VOXELS], weight: [0.0; BLOCK_VOXELS] }
+    }
+}
+
+impl ColorData {
+    /// The linear colour of voxel `i`, if it has one.
+    #[inline]
+    pub fn get(&self, i: usize) -> Option<[f32; 3]> {
+        (self.weight[i] > 0.0).then(|| self.rgb[i].map(|c| f32::from(c) / 65535.0))
+    }
+
+    /// Folds an observation `rgb` (linear, clamped to `[0, 1]`) of weight `w` into voxel `i`.
+    #[inline]
+    pub fn update(&mut self, i: usize, rgb: [f32; 3], w: f32) {
+        let w0 = self.weight[i];
+        let total = w0 + w;
+        for (slot, o) in self.rgb[i].iter_mut().zip(rgb) {
+            let c = (f32::from(*slot) / 65535.0 * w0 + o.clamp(0.0, 1.0) * w) / total;
+            *slot = (c * 65535.0).round() as u16;
+        }
+        self.weight[i] = total;
+    }
+
+    /// Sets voxel `i` to `rgb` (linear) with weight `w`.
+    #[inline]
+    pub fn set(&mut self, i: usize, rgb: [f32; 3], w: f32) {
+        self.rgb[i] = rgb.map(|c| (c.clamp(0.0, 1.0) * 65535.0).round() as u16);
+        self.weight[i] = w;
+    }
+}
+
 /// One allocated block: free-space bits for every block the cameras looked through, plus
 /// distances and weights for blocks within the truncation band of a surface.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,6 +116,8 @@ pub struct Block {
     pub free: [u64; 8],
     /// Distances and weights, if any voxel of the block was in a truncation band.
     pub band: Option<Box<BandData>>,
+    /// Colours, if colour frames were fused into the block's band.
+    pub color: Option<Box<ColorData>>,
     /// Last frame whose truncation band touched the block (fusion bookkeeping).
     pub(crate) stamp: u32,
     /// Last frame whose free-space rays passed through the block (fusion bookkeeping).
@@ -82,7 +127,7 @@ pub struct Block {
 impl Block {
     /// An empty block at `coord`.
     pub fn new(coord: [i32; 3]) -> Block {
-        Block { coord, free: [0; 8], band: None, stamp: u32::MAX, carve_stamp: u32::MAX }
+        Block { coord, free: [0; 8], band: None, color: None, stamp: u32::MAX, carve_stamp: u32::MAX }
     }
 
     /// True if voxel `i` is marked free.
@@ -107,5 +152,11 @@ impl Block {
     pub fn sample(&self, i: usize) -> Option<(f32, f32)> {
         let band = self.band.as_deref()?;
         (band.weight[i] > 0.0).then(|| (band.sdf[i], band.weight[i]))
+    }
+
+    /// The fused linear colour of voxel `i`, if any.
+    #[inline]
+    pub fn color(&self, i: usize) -> Option<[f32; 3]> {
+        self.color.as_deref()?.get(i)
     }
 }

@@ -60,8 +60,11 @@ pub struct FusionReport {
     pub frames_unselected: usize,
     /// Frames skipped for invalid or missing poses.
     pub frames_skipped: usize,
-    /// Seconds spent decoding depth images (wall, overlapped across threads).
+    /// Seconds spent decoding depth (and colour) images (wall, overlapped across threads).
     pub seconds_load: f64,
+    /// Frames whose colour image was fused (0 when the scan has no colour or colour is off).
+    #[serde(default)]
+    pub frames_with_color: usize,
     /// Seconds spent integrating.
     pub seconds_integrate: f64,
     /// Integration seconds by phase.
@@ -115,21 +118,34 @@ pub fn fuse_scan_multi_within(
     }
     progress.set_length(chosen.len() as u64);
     let shared = integrators.len() > 1 && integrators.windows(2).all(|w| w[0].shares_preparation(&w[1]));
+    // Colour is decoded if any volume fuses it; the preparation is done by one that does.
+    let color_camera = scan.color.as_ref().filter(|_| params.iter().any(|p| p.color));
+    let preparer = integrators.iter().position(|i| i.params().color).unwrap_or(0);
+    let mut frames_with_color = 0;
     let mut seconds_load = 0.0;
     let mut seconds_integrate = vec![0.0; integrators.len()];
     for batch in chosen.chunks(DECODE_BATCH) {
         let t = Instant::now();
-        let images = batch.par_iter().map(|&i| scan.load_depth(&scan.frames[i])).collect::<Result<Vec<_>, _>>()?;
+        let images = batch
+            .par_iter()
+            .map(|&i| {
+                let frame = &scan.frames[i];
+                let color = if color_camera.is_some() { scan.load_color(frame)? } else { None };
+                Ok((scan.load_depth(frame)?, color))
+            })
+            .collect::<Result<Vec<_>, ScanError>>()?;
         seconds_load += t.elapsed().as_secs_f64();
-        for (&i, image) in batch.iter().zip(&images) {
+        for (&i, (image, color)) in batch.iter().zip(&images) {
+            let color = color.as_ref().zip(color_camera);
+            frames_with_color += usize::from(color.is_some());
             // Volumes that differ only in voxel size or truncation share one preparation of the
             // frame (depth filtering, point-to-plane factors): the same integration, done once.
             let prepared = shared.then(|| {
                 let t = Instant::now();
-                let f = integrators[0].prepare(image, &scan.intrinsics);
+                let f = integrators[preparer].prepare_rgbd(image, color, &scan.intrinsics);
                 let dt = t.elapsed().as_secs_f64();
-                integrators[0].count_preparation(dt);
-                seconds_integrate[0] += dt;
+                integrators[preparer].count_preparation(dt);
+                seconds_integrate[preparer] += dt;
                 f
             });
             let used: Vec<u64> = integrators.iter().map(Integrator::memory_bytes).collect();
@@ -139,7 +155,7 @@ pub fn fuse_scan_multi_within(
                 let t = Instant::now();
                 match &prepared {
                     Some(frame) => integrator.integrate_prepared(frame, &scan.frames[i].pose),
-                    None => integrator.integrate(image, &scan.intrinsics, &scan.frames[i].pose),
+                    None => integrator.integrate_rgbd(image, color, &scan.intrinsics, &scan.frames[i].pose),
                 }
                 *seconds += t.elapsed().as_secs_f64();
                 if let Some(needed) = integrator.over_limit() {
@@ -175,6 +191,7 @@ pub fn fuse_scan_multi_within(
                 frames_unselected: scan.frames.len() - chosen.len(),
                 frames_skipped: scan.skipped.len(),
                 seconds_load,
+                frames_with_color: if integrator.params().color { frames_with_color } else { 0 },
                 seconds_integrate,
                 phases: integrator.timings(),
             };

@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use super::block::{BLOCK_SIZE, Block, block_key};
 use super::block_traversal::{fast_floor, traverse_cells};
 use super::{TsdfVolume, VoxelGrid};
-use crate::geometry::{CameraToWorld, PinholeIntrinsics, UpAlignment};
-use crate::scan::DepthImage;
+use crate::geometry::{CameraToWorld, ColorCamera, PinholeIntrinsics, UpAlignment};
+use crate::scan::{ColorImage, DepthImage};
 
 /// Parameters of fusion.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -33,6 +33,10 @@ pub struct FusionParams {
     /// generation use; it overestimates distances seen at oblique angles.
     #[serde(default = "default_true")]
     pub point_to_plane: bool,
+    /// Fuse the colour frames of scans that have them (a running average of linear RGB per
+    /// voxel within the truncation band, with the distance's weights). Default on.
+    #[serde(default = "default_true")]
+    pub color: bool,
 }
 
 fn default_true() -> bool {
@@ -49,6 +53,7 @@ impl Default for FusionParams {
             carve_free_space: true,
             carve_ray_stride: 4,
             point_to_plane: true,
+            color: true,
         }
     }
 }
@@ -110,6 +115,8 @@ pub struct Integrator {
 pub const BLOCK_BYTES: u64 = std::mem::size_of::<Block>() as u64 + 16;
 /// Bytes the distances and weights of one block in a truncation band take.
 pub const BAND_BYTES: u64 = std::mem::size_of::<super::block::BandData>() as u64;
+/// Bytes the colours of one block in a truncation band take (when colour is fused).
+pub const COLOR_BYTES: u64 = std::mem::size_of::<super::block::ColorData>() as u64;
 
 /// Seconds spent in each phase of [`Integrator::integrate`], summed over frames.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
@@ -153,6 +160,9 @@ pub struct PreparedFrame {
     tile_min: Vec<f32>,
     tiles_x: usize,
     k: [f32; 4],
+    /// Per pixel: the linear colour the colour camera saw at the pixel's surface point (NaN
+    /// where it saw none), if the frame has a colour image.
+    color: Option<Vec<[f32; 3]>>,
 }
 
 const TILE: usize = 8;
@@ -175,7 +185,41 @@ impl PreparedFrame {
         });
         let k = [k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32];
         let plane = if p.point_to_plane { plane_factors(&depth, width, height, k) } else { vec![(1.0, 1.0); depth.len()] };
-        PreparedFrame { width, height, depth, plane, tile_min, tiles_x, k }
+        PreparedFrame { width, height, depth, plane, tile_min, tiles_x, k, color: None }
+    }
+
+    /// Looks up, for every valid depth pixel, the colour at its back-projected point in the colour
+    /// image (bilinear, linear RGB).
+    fn add_color(&mut self, image: &ColorImage, camera: &ColorCamera) {
+        let [fx, fy, cx, cy] = self.k;
+        let ck = &camera.intrinsics;
+        let (cfx, cfy, ccx, ccy) = (ck.fx as f32, ck.fy as f32, ck.cx as f32, ck.cy as f32);
+        let r = camera.depth_to_color.rotation.rows.map(|row| row.map(|v| v as f32));
+        let t = camera.depth_to_color.translation.to_f32();
+        let width = self.width;
+        let mut color = vec![[f32::NAN; 3]; self.depth.len()];
+        color.par_chunks_mut(width).zip(self.depth.par_chunks(width)).enumerate().for_each(|(v, (out, row))| {
+            let y = (v as f32 - cy) / fy;
+            for (u, (slot, &d)) in out.iter_mut().zip(row).enumerate() {
+                if d <= 0.0 {
+                    continue;
+                }
+                let p = [(u as f32 - cx) / fx * d, y * d, d];
+                let q: [f32; 3] = std::array::from_fn(|i| r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2] + t[i]);
+                if q[2] <= 1e-6 {
+                    continue;
+                }
+                if let Some(c) = image.sample_linear(cfx * q[0] / q[2] + ccx, cfy * q[1] / q[2] + ccy) {
+                    *slot = c;
+                }
+            }
+        });
+        self.color = Some(color);
+    }
+
+    /// True if the frame carries colour.
+    pub fn has_color(&self) -> bool {
+        self.color.is_some()
     }
 
     /// The pixel that camera point `p` projects to, if it has a valid depth.
@@ -309,7 +353,8 @@ impl Integrator {
     fn count_bytes(&self) -> u64 {
         let blocks = self.volume.blocks();
         let bands = blocks.par_iter().filter(|b| b.band.is_some()).count() as u64;
-        blocks.len() as u64 * BLOCK_BYTES + bands * BAND_BYTES
+        let colors = blocks.par_iter().filter(|b| b.color.is_some()).count() as u64;
+        blocks.len() as u64 * BLOCK_BYTES + bands * BAND_BYTES + colors * COLOR_BYTES
     }
 
     /// If a frame was refused for the memory limit: the bytes it would have brought the volume to.
@@ -351,8 +396,20 @@ impl Integrator {
     /// Integrates one depth frame (metres, 0 = invalid) seen from `pose` through `k`.
     /// The image size must match `k` (the scan readers check it).
     pub fn integrate(&mut self, image: &DepthImage, k: &PinholeIntrinsics, pose: &CameraToWorld) {
+        self.integrate_rgbd(image, None, k, pose);
+    }
+
+    /// Integrates one depth frame and, if given and [`FusionParams::color`] is on, its colour
+    /// image taken by `color`'s camera.
+    pub fn integrate_rgbd(
+        &mut self,
+        image: &DepthImage,
+        color: Option<(&ColorImage, &ColorCamera)>,
+        k: &PinholeIntrinsics,
+        pose: &CameraToWorld,
+    ) {
         let t0 = std::time::Instant::now();
-        let frame = self.prepare(image, k);
+        let frame = self.prepare_rgbd(image, color, k);
         self.timings.prepare += t0.elapsed().as_secs_f64();
         self.integrate_prepared(&frame, pose);
     }
@@ -361,6 +418,16 @@ impl Integrator {
     /// on the voxel size or truncation).
     pub fn prepare(&self, image: &DepthImage, k: &PinholeIntrinsics) -> PreparedFrame {
         PreparedFrame::new(image, k, &self.params)
+    }
+
+    /// [`Integrator::prepare`] with the frame's colour image (looked up per depth pixel through
+    /// the colour camera); the colour is left out if [`FusionParams::color`] is off.
+    pub fn prepare_rgbd(&self, image: &DepthImage, color: Option<(&ColorImage, &ColorCamera)>, k: &PinholeIntrinsics) -> PreparedFrame {
+        let mut frame = PreparedFrame::new(image, k, &self.params);
+        if let (Some((im, camera)), true) = (color, self.params.color) {
+            frame.add_color(im, camera);
+        }
+        frame
     }
 
     /// Adds `seconds` of frame preparation done elsewhere for this volume to its timings.
@@ -411,7 +478,8 @@ impl Integrator {
             // An upper bound: every key not yet allocated becomes a block, every band key gets
             // distances.
             let new = band_keys.iter().chain(&carve_keys).filter(|&&k| !self.volume.has_block_key(k)).count() as u64;
-            let needed = self.memory_bytes() + new * BLOCK_BYTES + band_keys.len() as u64 * BAND_BYTES;
+            let per_band = BAND_BYTES + if frame.color.is_some() && p.color { COLOR_BYTES } else { 0 };
+            let needed = self.memory_bytes() + new * BLOCK_BYTES + band_keys.len() as u64 * per_band;
             if needed > self.memory_limit {
                 self.over_limit.get_or_insert(needed);
                 return;
@@ -430,7 +498,8 @@ impl Integrator {
             self.volume.blocks_mut()[bi].carve_stamp = stamp;
         }
 
-        let ctx = FrameContext { frame, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
+        let color = if p.color { frame.color.as_deref() } else { None };
+        let ctx = FrameContext { frame, color, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
         self.volume.blocks_mut().par_iter_mut().filter(|b| b.stamp == stamp || b.carve_stamp == stamp).for_each(|block| {
             if block.stamp == stamp {
                 ctx.integrate_band(block);
@@ -623,6 +692,8 @@ fn collect_keys(
 
 struct FrameContext<'a> {
     frame: &'a PreparedFrame,
+    /// The frame's per-pixel colours, if colour is fused.
+    color: Option<&'a [[f32; 3]]>,
     to_cam: VoxelToCamera,
     tau_m: f32,
     trunc: f32,
@@ -651,9 +722,11 @@ impl FrameContext<'_> {
         }
     }
 
-    /// Running weighted average of the truncated projective distance, for voxels with sdf ≥ −τ.
+    /// Running weighted average of the truncated projective distance, for voxels with sdf ≥ −τ;
+    /// of the colour too, for voxels strictly inside the band (|sdf| < τ) whose pixel has one.
     fn integrate_band(&self, block: &mut Block) {
         let mut band = block.band.take().unwrap_or_default();
+        let mut colors = self.color.map(|_| block.color.take().unwrap_or_default());
         let mut updated = false;
         self.for_each_voxel(block, |i, p| {
             let Some(px) = self.frame.pixel_at(p) else { return };
@@ -665,12 +738,24 @@ impl FrameContext<'_> {
             if w_obs <= 0.0 {
                 return;
             }
-            let tsdf = (dz * factor * self.inv_vs).clamp(-self.trunc, self.trunc);
+            let raw = dz * factor * self.inv_vs;
+            let tsdf = raw.clamp(-self.trunc, self.trunc);
             let w = band.weight[i];
             band.sdf[i] = (band.sdf[i] * w + tsdf * w_obs) / (w + w_obs);
             band.weight[i] = w + w_obs;
             updated = true;
+            if let (Some(out), Some(pixels)) = (colors.as_deref_mut(), self.color) {
+                let c = pixels[px];
+                if raw.abs() < self.trunc && !c[0].is_nan() {
+                    out.update(i, c, w_obs);
+                }
+            }
         });
+        if let Some(c) = colors {
+            if c.weight.iter().any(|&w| w > 0.0) {
+                block.color = Some(c);
+            }
+        }
         // A block allocated by the conservative tile test that no voxel of which was updated
         // (and never was) holds no distances: keep it free-space only.
         if updated || band.weight.iter().any(|&w| w > 0.0) {

@@ -148,6 +148,32 @@ impl TsdfVolume {
         Ok(())
     }
 
+    /// The fused linear colour at voxel `v`, if any.
+    pub fn color(&self, v: [i32; 3]) -> Option<[f32; 3]> {
+        let (b, i) = split_voxel(v);
+        self.block(b)?.color(i)
+    }
+
+    /// Sets the linear colour and colour weight of voxel `v` (used when reading files and
+    /// blending).
+    pub fn set_color(&mut self, v: [i32; 3], rgb: [f32; 3], weight: f32) -> Result<(), OutOfRange> {
+        let (block, i) = self.block_mut_or_insert(v)?;
+        block.color.get_or_insert_with(Default::default).set(i, rgb, weight);
+        Ok(())
+    }
+
+    /// True if any voxel holds a colour.
+    pub fn has_color(&self) -> bool {
+        self.blocks.iter().any(|b| b.color.as_ref().is_some_and(|c| c.weight.iter().any(|&w| w > 0.0)))
+    }
+
+    /// Removes every colour (e.g. when the output is asked for without colour).
+    pub fn clear_colors(&mut self) {
+        for b in &mut self.blocks {
+            b.color = None;
+        }
+    }
+
     /// Sets the free-space bits of block `b` (OR-ed into what is there).
     pub fn set_free_mask(&mut self, b: [i32; 3], mask: [u64; 8]) -> Result<(), OutOfRange> {
         let key = block_key(b).ok_or(OutOfRange(voxel_of(b, 0)))?;

@@ -8,7 +8,11 @@
 
 use rayon::prelude::*;
 
-use super::TriMesh;
+use super::{TriMesh, fill_vertex_colors, to_rgba8};
+
+/// How far (voxels) a vertex on a surface piece without any colour looks for the nearest coloured
+/// vertex in space before it gets the flat colour.
+pub const COLOR_FILL_VOXELS: f32 = 64.0;
 use super::mc_tables::{CORNER_OFFSETS, EDGE_CORNERS, TRIANGLES};
 use crate::fusion::{BLOCK_SIZE, BLOCK_VOXELS, Block, TsdfVolume, VoxelValue, split_voxel, voxel_of};
 
@@ -108,7 +112,9 @@ fn block_cubes(volume: &TsdfVolume, block: &Block) -> (Vec<([i32; 3], u8)>, Vec<
 type BlockCubes = (Vec<([i32; 3], u8)>, Vec<u64>);
 
 /// Extracts the zero level set of `volume` as a triangle mesh, in aligned-frame metres.
-/// The output is identical for any thread count.
+/// If the volume holds colour, every vertex gets one (`COLOR_0`, linear RGBA): interpolated along
+/// its edge from the voxels' colours, or for surface no camera coloured (completion) that of the
+/// nearest coloured vertex ([`fill_vertex_colors`]). The output is identical for any thread count.
 pub fn marching_cubes(volume: &TsdfVolume) -> Result<TriMesh, MeshRangeError> {
     let order = volume.sorted_block_indices();
     let per_block: Vec<BlockCubes> = order.par_iter().map(|&bi| block_cubes(volume, &volume.blocks()[bi])).collect();
@@ -123,7 +129,8 @@ pub fn marching_cubes(volume: &TsdfVolume) -> Result<TriMesh, MeshRangeError> {
 
     let vs = volume.grid().voxel_size;
     let value = |v: [i32; 3]| volume.get(v);
-    let (positions, directions): (Vec<[f32; 3]>, Vec<[f32; 3]>) = edges
+    let with_color = volume.has_color();
+    let (positions, (directions, colors)): (Vec<[f32; 3]>, (Vec<[f32; 3]>, Vec<Option<[f32; 3]>>)) = edges
         .par_iter()
         .map(|&key| {
             let (v, axis) = edge_of_key(key);
@@ -140,7 +147,16 @@ pub fn marching_cubes(volume: &TsdfVolume) -> Result<TriMesh, MeshRangeError> {
             // Fallback normal: along the edge, towards the positive (outside) end.
             let mut dir = [0.0; 3];
             dir[axis] = if s1 > s0 { 1.0 } else { -1.0 };
-            (p.map(|c| c * vs), dir)
+            // Colour: interpolated like the position where both voxels have one.
+            let color = if with_color {
+                match (volume.color(v), volume.color(w)) {
+                    (Some(a), Some(b)) => Some(std::array::from_fn(|k| a[k] * (1.0 - t) + b[k] * t)),
+                    (a, b) => a.or(b),
+                }
+            } else {
+                None
+            };
+            (p.map(|c| c * vs), (dir, color))
         })
         .unzip();
 
@@ -164,6 +180,11 @@ pub fn marching_cubes(volume: &TsdfVolume) -> Result<TriMesh, MeshRangeError> {
 
     let mut mesh = TriMesh { positions, normals: Vec::new(), colors: None, triangles, scalars: Vec::new() };
     mesh.normals = vertex_normals(&mesh, &directions);
+    if with_color {
+        // Vertices no fused colour reaches (completed surface) take the nearest one along the surface.
+        let filled = fill_vertex_colors(&mesh.positions, &mesh.triangles, &colors, COLOR_FILL_VOXELS * vs);
+        mesh.colors = Some(filled.into_iter().map(to_rgba8).collect());
+    }
     Ok(mesh)
 }
 

@@ -9,6 +9,7 @@ mod render;
 mod simplify;
 mod tri_mesh;
 mod triangle_distance;
+mod vertex_colors;
 
 pub use glb::{
     GlbOptions, MeshWriteError, encode_glb, encode_glb_with, quantization_step, write_glb, write_glb_with, z_up_to_gltf,
@@ -19,4 +20,5 @@ pub use ply::{encode_ply, write_ply};
 pub use render::{Frame, Image, View, render, render_panels};
 pub use simplify::{SimplifyError, SimplifyReport, simplify_mesh};
 pub use tri_mesh::{EdgeReport, TriMesh};
+pub use vertex_colors::{FLAT_COLOR, fill_vertex_colors, to_rgba8};
 pub use triangle_distance::{TriangleDistance, nearest_in_rings, point_triangle_distance};

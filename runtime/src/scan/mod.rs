@@ -1,6 +1,7 @@
 //! RGB-D scan readers: depth images, poses, intrinsics, four folder layouts, frame subsets, and
 //! the up direction estimated from the cameras and the floor.
 
+mod color_image;
 mod depth_image;
 mod frame_selection;
 #[allow(clippy::module_inception)]
@@ -12,6 +13,7 @@ mod text_matrix;
 mod tum;
 mod up_estimate;
 
+pub use color_image::{ColorImage, ColorImageError, MAX_COLOR_FILE_BYTES, MAX_COLOR_PIXELS, linear_to_srgb, srgb_to_linear};
 pub use depth_image::{DepthEncoding, DepthImage, DepthImageError, MAX_DEPTH_PIXELS};
 pub use frame_selection::{DEFAULT_SELECTION_SEED, FrameSelection, FrameSelectionError};
 pub use scan::{Frame, Scan, ScanError, ScanOptions, SkippedFrame};

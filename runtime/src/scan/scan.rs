@@ -4,8 +4,8 @@ use std::path::{Path, PathBuf};
 
 use super::text_matrix::{missing, read_camera_matrix, read_matrix4};
 use super::tum::{TUM_DEPTH_SCALE, TUM_MAX_TIME_DIFFERENCE, freiburg_camera, read_tum};
-use super::{DepthEncoding, DepthImage, DepthImageError, ScanLayout};
-use crate::geometry::{CameraToWorld, IntrinsicsError, PinholeIntrinsics, Rigid3, RigidError};
+use super::{ColorImage, ColorImageError, DepthEncoding, DepthImage, DepthImageError, ScanLayout};
+use crate::geometry::{CameraToWorld, ColorCamera, IntrinsicsError, PinholeIntrinsics, Rigid3, RigidError};
 
 /// Why a scan could not be opened or a frame not loaded. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -67,6 +67,23 @@ pub enum ScanError {
     /// A depth image is unreadable.
     #[error(transparent)]
     Depth(#[from] DepthImageError),
+    /// A colour image is unreadable.
+    #[error(transparent)]
+    Color(#[from] ColorImageError),
+    /// A colour image's size differs from the colour camera's.
+    #[error("{path}: colour image is {found_w}×{found_h}, but the colour camera (its intrinsics or the first colour frame) is {width}×{height}")]
+    ColorSizeMismatch {
+        /// The file.
+        path: PathBuf,
+        /// Expected width.
+        width: u32,
+        /// Expected height.
+        height: u32,
+        /// Width found.
+        found_w: u32,
+        /// Height found.
+        found_h: u32,
+    },
     /// A depth image's size differs from the camera's.
     #[error("{path}: depth image is {found_w}×{found_h}, but the camera (intrinsics or the first frame) is {width}×{height}")]
     SizeMismatch {
@@ -118,6 +135,8 @@ pub struct Frame {
     pub name: String,
     /// The depth PNG.
     pub depth_path: PathBuf,
+    /// The colour image (PNG or JPEG) taken with it, if the scan has one for this frame.
+    pub color_path: Option<PathBuf>,
     /// Camera-to-world pose, metres.
     pub pose: CameraToWorld,
 }
@@ -142,6 +161,8 @@ pub struct Scan {
     pub intrinsics: PinholeIntrinsics,
     /// How raw depth maps to metres.
     pub encoding: DepthEncoding,
+    /// The colour camera, if any frame has a colour image.
+    pub color: Option<ColorCamera>,
     /// Frames with valid poses, in capture order.
     pub frames: Vec<Frame>,
     /// Frames skipped for invalid or missing poses, or stray poses.
@@ -199,7 +220,17 @@ impl Scan {
                 message: format!("depth scale must be positive, got {}", encoding.scale),
             });
         }
-        Ok(Scan { root: root.into(), layout, intrinsics, encoding, frames, skipped })
+        let color = match frames.iter().find_map(|f| f.color_path.as_deref()) {
+            None => None,
+            Some(first) => {
+                let (w, h) = ColorImage::read_size(first)?;
+                Some(match listing.color {
+                    Some(spec) => spec.camera(w, h)?,
+                    None => ColorCamera::registered(&intrinsics, w, h),
+                })
+            }
+        };
+        Ok(Scan { root: root.into(), layout, intrinsics, encoding, color, frames, skipped })
     }
 
     /// Loads the depth image of `frame`, in metres, checking its size against the camera.
@@ -217,6 +248,47 @@ impl Scan {
         }
         Ok(image)
     }
+
+    /// Loads the colour image of `frame` (8-bit sRGB), checking its size against the colour
+    /// camera; `None` if the frame has none.
+    pub fn load_color(&self, frame: &Frame) -> Result<Option<ColorImage>, ScanError> {
+        let (Some(path), Some(camera)) = (&frame.color_path, &self.color) else { return Ok(None) };
+        let image = ColorImage::read(path)?;
+        let k = &camera.intrinsics;
+        if image.width != k.width || image.height != k.height {
+            return Err(ScanError::ColorSizeMismatch {
+                path: path.clone(),
+                width: k.width,
+                height: k.height,
+                found_w: image.width,
+                found_h: image.height,
+            });
+        }
+        Ok(Some(image))
+    }
+}
+
+/// A colour calibration stated by the scan's files.
+struct ColorSpec {
+    /// `fx fy cx cy`.
+    k: [f64; 4],
+    /// The image size, if stated.
+    size: Option<(u32, u32)>,
+    /// Depth camera → colour camera.
+    depth_to_color: Rigid3,
+    /// The file it came from.
+    path: PathBuf,
+}
+
+impl ColorSpec {
+    /// The camera for colour images of `width × height` (the first frame's): a stated size must match.
+    fn camera(self, width: u32, height: u32) -> Result<ColorCamera, ScanError> {
+        let (w, h) = self.size.unwrap_or((width, height));
+        let [fx, fy, cx, cy] = self.k;
+        let intrinsics =
+            PinholeIntrinsics::new(w, h, fx, fy, cx, cy).map_err(|source| ScanError::Intrinsics { path: self.path, source })?;
+        Ok(ColorCamera { intrinsics, depth_to_color: self.depth_to_color })
+    }
 }
 
 /// Intrinsics `(fx, fy, cx, cy)`, image size if the file states it, and the file they came from.
@@ -228,6 +300,7 @@ struct Listing {
     intrinsics: Option<FoundIntrinsics>,
     intrinsics_hint: &'static str,
     encoding: DepthEncoding,
+    color: Option<ColorSpec>,
 }
 
 /// The width and height in a PNG header.
@@ -247,7 +320,12 @@ fn read_dir_sorted(dir: &Path) -> Result<Vec<PathBuf>, ScanError> {
 }
 
 /// A pose file → frame, or a skip for dataset-marked invalid poses (any ±inf entry, as ScanNet writes).
-fn pose_frame(name: String, depth_path: PathBuf, pose_path: &Path) -> Result<Result<Frame, SkippedFrame>, ScanError> {
+fn pose_frame(
+    name: String,
+    depth_path: PathBuf,
+    color_path: Option<PathBuf>,
+    pose_path: &Path,
+) -> Result<Result<Frame, SkippedFrame>, ScanError> {
     if !pose_path.exists() {
         return Ok(Err(SkippedFrame { name, reason: format!("no pose file {}", pose_path.display()) }));
     }
@@ -256,7 +334,7 @@ fn pose_frame(name: String, depth_path: PathBuf, pose_path: &Path) -> Result<Res
         return Ok(Err(SkippedFrame { name, reason: "pose marked invalid (inf)".into() }));
     }
     let rigid = Rigid3::from_matrix(m).map_err(|source| ScanError::Pose { path: pose_path.into(), source })?;
-    Ok(Ok(Frame { name, depth_path, pose: CameraToWorld(rigid) }))
+    Ok(Ok(Frame { name, depth_path, color_path, pose: CameraToWorld(rigid) }))
 }
 
 fn push(out: &mut (Vec<Frame>, Vec<SkippedFrame>), r: Result<Frame, SkippedFrame>) {
@@ -278,15 +356,19 @@ fn list_folders(root: &Path, scannet: bool) -> Result<Listing, ScanError> {
         // 0.png, 1.png, …, 10.png: order numerically.
         pngs.sort_by_key(|p| p.file_stem().and_then(|s| s.to_str()).and_then(|s| s.parse::<u64>().ok()).unwrap_or(u64::MAX));
     }
+    let colors = color_files(&root.join("color"), "")?;
     let mut frames = (Vec::new(), Vec::new());
     for p in pngs {
         let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let pose = root.join("pose").join(format!("{stem}.txt"));
-        push(&mut frames, pose_frame(stem, p, &pose)?);
+        let color = colors.get(&stem).cloned();
+        push(&mut frames, pose_frame(stem, p, color, &pose)?);
     }
     let mut encoding = DepthEncoding::MILLIMETRES;
+    let mut color = None;
     let (intrinsics, hint) = if scannet {
         let p = root.join("intrinsic/intrinsic_depth.txt");
+        color = scannet_color(root)?;
         (p.exists().then(|| read_camera_matrix(&p).map(|k| (k, None, p.clone()))).transpose()?, "intrinsic/intrinsic_depth.txt")
     } else {
         let json = root.join("camera.json");
@@ -294,6 +376,7 @@ fn list_folders(root: &Path, scannet: bool) -> Result<Listing, ScanError> {
         let found = if json.exists() {
             let (k, size, enc) = read_camera_json(&json)?;
             encoding = enc;
+            color = read_camera_json_color(&json)?;
             Some((k, size, json))
         } else if txt.exists() {
             Some((read_camera_matrix(&txt)?, None, txt))
@@ -302,7 +385,80 @@ fn list_folders(root: &Path, scannet: bool) -> Result<Listing, ScanError> {
         };
         (found, "camera.json")
     };
-    Ok(Listing { frames, intrinsics, intrinsics_hint: hint, encoding })
+    Ok(Listing { frames, intrinsics, intrinsics_hint: hint, encoding, color })
+}
+
+/// Colour images in `dir` by frame stem: `STEM{suffix}.png|.jpg|.jpeg` (PNG preferred).
+fn color_files(dir: &Path, suffix: &str) -> Result<rustc_hash::FxHashMap<String, PathBuf>, ScanError> {
+    let mut map = rustc_hash::FxHashMap::default();
+    if !dir.is_dir() {
+        return Ok(map);
+    }
+    for p in read_dir_sorted(dir)? {
+        let Some(name) = p.file_name().map(|n| n.to_string_lossy().into_owned()) else { continue };
+        let lower = name.to_ascii_lowercase();
+        let Some((stem, ext)) = lower.rsplit_once('.') else { continue };
+        let rank = match ext {
+            "png" => 0,
+            "jpg" | "jpeg" => 1,
+            _ => continue,
+        };
+        let Some(stem) = name[..stem.len()].strip_suffix(suffix) else { continue };
+        let better = map.get(stem).is_none_or(|q: &PathBuf| {
+            rank == 0 && q.extension().is_some_and(|e| !e.eq_ignore_ascii_case("png"))
+        });
+        if better {
+            map.insert(stem.to_string(), p);
+        }
+    }
+    Ok(map)
+}
+
+/// ScanNet's colour calibration: `intrinsic/intrinsic_color.txt`, and the sensors' poses in the
+/// device frame `intrinsic/extrinsic_color.txt`, `intrinsic/extrinsic_depth.txt` (identity if absent).
+fn scannet_color(root: &Path) -> Result<Option<ColorSpec>, ScanError> {
+    let k_path = root.join("intrinsic/intrinsic_color.txt");
+    if !k_path.exists() {
+        return Ok(None);
+    }
+    let k = read_camera_matrix(&k_path)?;
+    let extrinsic = |name: &str| -> Result<Rigid3, ScanError> {
+        let p = root.join("intrinsic").join(name);
+        if !p.exists() {
+            return Ok(Rigid3::IDENTITY);
+        }
+        Rigid3::from_matrix(read_matrix4(&p)?).map_err(|source| ScanError::Pose { path: p, source })
+    };
+    let (color, depth) = (extrinsic("extrinsic_color.txt")?, extrinsic("extrinsic_depth.txt")?);
+    Ok(Some(ColorSpec { k, size: None, depth_to_color: color.inverse().compose(&depth), path: k_path }))
+}
+
+/// The optional `"color"` object of `camera.json`: `fx fy cx cy` (required in it), `width height`,
+/// and `depth_to_color` (row-major 4×4, depth camera → colour camera; identity if absent).
+fn read_camera_json_color(path: &Path) -> Result<Option<ColorSpec>, ScanError> {
+    let bad = |message: String| ScanError::Parse { path: path.into(), message };
+    let text = std::fs::read_to_string(path).map_err(|source| ScanError::Io { path: path.into(), source })?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(format!("not valid JSON: {e}")))?;
+    let Some(c) = v.get("color") else { return Ok(None) };
+    let num = |key: &str| c.get(key).and_then(|x| x.as_f64());
+    let need = |key: &str| num(key).ok_or_else(|| bad(format!("\"color\": missing number {key:?}")));
+    let k = [need("fx")?, need("fy")?, need("cx")?, need("cy")?];
+    let size = match (num("width"), num("height")) {
+        (Some(w), Some(h)) if w >= 1.0 && h >= 1.0 && w.fract() == 0.0 && h.fract() == 0.0 && w <= 65535.0 && h <= 65535.0 => {
+            Some((w as u32, h as u32))
+        }
+        (None, None) => None,
+        _ => return Err(bad("\"color\": width and height must both be positive integers".into())),
+    };
+    let depth_to_color = match c.get("depth_to_color") {
+        None => Rigid3::IDENTITY,
+        Some(m) => {
+            let m: [[f64; 4]; 4] = serde_json::from_value(m.clone())
+                .map_err(|e| bad(format!("\"color\".depth_to_color must be a 4×4 array of numbers: {e}")))?;
+            Rigid3::from_matrix(m).map_err(|source| ScanError::Pose { path: path.into(), source })?
+        }
+    };
+    Ok(Some(ColorSpec { k, size, depth_to_color, path: path.into() }))
 }
 
 /// Intrinsics `(fx, fy, cx, cy)`, the image size if stated, and the depth encoding.
@@ -340,6 +496,7 @@ fn list_seven_scenes(root: &Path) -> Result<Listing, ScanError> {
     );
     let mut frames = (Vec::new(), Vec::new());
     for dir in &dirs {
+        let colors = color_files(dir, ".color")?;
         for p in read_dir_sorted(dir)? {
             let Some(name) = p.file_name().map(|n| n.to_string_lossy().into_owned()) else { continue };
             let Some(stem) = name.strip_suffix(".depth.png") else { continue };
@@ -349,13 +506,14 @@ fn list_seven_scenes(root: &Path) -> Result<Listing, ScanError> {
             } else {
                 format!("{}/{stem}", dir.file_name().unwrap_or_default().to_string_lossy())
             };
-            push(&mut frames, pose_frame(label, p.clone(), &pose)?);
+            let color = colors.get(stem).cloned();
+            push(&mut frames, pose_frame(label, p.clone(), color, &pose)?);
         }
     }
     let k = [root.join("camera-intrinsics.txt"), root.join("../camera-intrinsics.txt")].into_iter().find(|p| p.exists());
     let intrinsics = k.map(|p| read_camera_matrix(&p).map(|k| (k, None, p))).transpose()?;
     let encoding = DepthEncoding { scale: 1000.0, invalid: Some(65535) };
-    Ok(Listing { frames, intrinsics, intrinsics_hint: "camera-intrinsics.txt", encoding })
+    Ok(Listing { frames, intrinsics, intrinsics_hint: "camera-intrinsics.txt", encoding, color: None })
 }
 
 /// TUM RGB-D: associated lists; intrinsics from `camera.json`/`intrinsics.txt`, else from the
@@ -365,7 +523,12 @@ fn list_tum(root: &Path, options: &ScanOptions) -> Result<Listing, ScanError> {
     for f in read_tum(root, options)? {
         let name = format!("{:.6}", f.timestamp);
         let r = match f.pose {
-            Ok(pose) => Ok(Frame { name, depth_path: root.join(&f.depth_file), pose }),
+            Ok(pose) => Ok(Frame {
+                name,
+                depth_path: root.join(&f.depth_file),
+                color_path: f.color_file.as_ref().map(|c| root.join(c)),
+                pose,
+            }),
             Err(reason) => Err(SkippedFrame { name, reason }),
         };
         push(&mut frames, r);
@@ -373,6 +536,7 @@ fn list_tum(root: &Path, options: &ScanOptions) -> Result<Listing, ScanError> {
     let json = root.join("camera.json");
     let txt = root.join("intrinsics.txt");
     let mut encoding = DepthEncoding { scale: TUM_DEPTH_SCALE, invalid: None };
+    let color = if json.exists() { read_camera_json_color(&json)? } else { None };
     let intrinsics = if json.exists() {
         let (k, size, enc) = read_camera_json(&json)?;
         encoding.invalid = enc.invalid;
@@ -383,5 +547,5 @@ fn list_tum(root: &Path, options: &ScanOptions) -> Result<Listing, ScanError> {
         let name = std::fs::canonicalize(root).unwrap_or(root.into());
         freiburg_camera(&name.file_name().unwrap_or_default().to_string_lossy()).map(|k| (k, None, root.to_path_buf()))
     };
-    Ok(Listing { frames, intrinsics, intrinsics_hint: "camera.json (or --intrinsics fr1|fr2|fr3|fx,fy,cx,cy)", encoding })
+    Ok(Listing { frames, intrinsics, intrinsics_hint: "camera.json (or --intrinsics fr1|fr2|fr3|fx,fy,cx,cy)", encoding, color })
 }

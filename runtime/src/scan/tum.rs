@@ -54,6 +54,8 @@ fn read_list(path: &Path, fields: usize) -> Result<Vec<(f64, Vec<String>)>, Scan
 pub(crate) struct TumFrame {
     pub(crate) timestamp: f64,
     pub(crate) depth_file: String,
+    /// The colour image of `rgb.txt` nearest in time (within the same limit), if the list exists.
+    pub(crate) color_file: Option<String>,
     pub(crate) pose: Result<CameraToWorld, String>,
 }
 
@@ -79,6 +81,18 @@ pub(crate) fn read_tum(dir: &Path, options: &ScanOptions) -> Result<Vec<TumFrame
     }
     gt.sort_by(|a, b| a.0.total_cmp(&b.0));
     let max_dt = options.tum_max_time_difference;
+    let rgb_path = dir.join("rgb.txt");
+    let mut rgb = if rgb_path.exists() { read_list(&rgb_path, 1)? } else { Vec::new() };
+    rgb.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let nearest_rgb = |t: f64| -> Option<String> {
+        let i = rgb.partition_point(|r| r.0 < t);
+        [i.checked_sub(1), (i < rgb.len()).then_some(i)]
+            .into_iter()
+            .flatten()
+            .min_by(|&a, &b| (rgb[a].0 - t).abs().total_cmp(&(rgb[b].0 - t).abs()))
+            .filter(|&j| (rgb[j].0 - t).abs() <= max_dt)
+            .map(|j| rgb[j].1[0].clone())
+    };
     let frames = depth
         .into_iter()
         .map(|(t, f)| {
@@ -91,7 +105,7 @@ pub(crate) fn read_tum(dir: &Path, options: &ScanOptions) -> Result<Vec<TumFrame
                 Some(j) if (gt[j].0 - t).abs() <= max_dt => tum_pose(&gt[j].1),
                 _ => Err(format!("no ground-truth pose within {:.0} ms", max_dt * 1000.0)),
             };
-            TumFrame { timestamp: t, depth_file: f[0].clone(), pose }
+            TumFrame { timestamp: t, depth_file: f[0].clone(), color_file: nearest_rgb(t), pose }
         })
         .collect();
     Ok(frames)

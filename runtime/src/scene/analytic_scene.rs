@@ -1,7 +1,10 @@
 //! Analytic scenes: exact ray casting and exact signed distances, for tests and the demo.
 
 use crate::geometry::{CameraToWorld, PinholeIntrinsics, Vec3};
-use crate::scan::DepthImage;
+use crate::scan::{ColorImage, DepthImage, linear_to_srgb};
+
+/// The albedo of shapes without one in [`AnalyticScene::albedo`] (linear RGB, a light grey).
+pub const DEFAULT_ALBEDO: [f32; 3] = [0.6, 0.6, 0.6];
 
 /// A solid with an exact signed distance and ray intersection (world metres).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -130,14 +133,21 @@ impl Shape {
     }
 }
 
-/// A union of solids.
+/// A union of solids, each with a uniform colour.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct AnalyticScene {
     /// The solids.
     pub shapes: Vec<Shape>,
+    /// Linear RGB albedo of `shapes[i]` (in `[0, 1]`); shapes past its end have [`DEFAULT_ALBEDO`].
+    pub albedo: Vec<[f32; 3]>,
 }
 
 impl AnalyticScene {
+    /// A scene of `shapes`, all with [`DEFAULT_ALBEDO`].
+    pub fn new(shapes: Vec<Shape>) -> AnalyticScene {
+        AnalyticScene { shapes, albedo: Vec::new() }
+    }
+
     /// Exact signed distance of the union (metres; negative inside any solid).
     pub fn signed_distance(&self, p: Vec3) -> f64 {
         self.shapes.iter().map(|s| s.signed_distance(p)).fold(f64::INFINITY, f64::min)
@@ -145,10 +155,50 @@ impl AnalyticScene {
 
     /// Ray-cast depth image (camera z, metres; 0 where nothing is hit within `max_depth`).
     pub fn render_depth(&self, k: &PinholeIntrinsics, pose: &CameraToWorld, max_depth: f64) -> DepthImage {
-        cast_depth(k, pose, max_depth, |o, d| {
-            let t = self.shapes.iter().filter_map(|s| s.intersect(o, d)).fold(f64::INFINITY, f64::min);
-            t.is_finite().then_some(t)
-        })
+        cast_depth(k, pose, max_depth, |o, d| self.hit(o, d).map(|(t, _)| t))
+    }
+
+    /// The albedo of shape `i` (linear RGB).
+    pub fn albedo_of(&self, i: usize) -> [f32; 3] {
+        self.albedo.get(i).copied().unwrap_or(DEFAULT_ALBEDO)
+    }
+
+    /// The nearest hit along `o + t·d`: its parameter and the shape's index.
+    pub fn hit(&self, o: Vec3, d: Vec3) -> Option<(f64, usize)> {
+        self.shapes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, s)| s.intersect(o, d).map(|t| (t, i)))
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+    }
+
+    /// The index of the shape whose surface is nearest to `p` (the one with the smallest |signed distance|).
+    pub fn nearest_shape(&self, p: Vec3) -> Option<usize> {
+        self.shapes
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (s.signed_distance(p).abs(), i))
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+            .map(|(_, i)| i)
+    }
+
+    /// Ray-cast colour image: the albedo of the surface each pixel sees (no shading, so the
+    /// colour ground truth is exact), sRGB-encoded; black where nothing is hit within `max_depth`.
+    pub fn render_color(&self, k: &PinholeIntrinsics, pose: &CameraToWorld, max_depth: f64) -> ColorImage {
+        let mut image = ColorImage::black(k.width, k.height);
+        let r = pose.0.rotation;
+        let o = pose.centre();
+        let encode = |c: [f32; 3]| c.map(|x| (linear_to_srgb(x) * 255.0).round() as u8);
+        for v in 0..k.height {
+            for u in 0..k.width {
+                let ray = k.ray(u as f64, v as f64);
+                let d = r.apply(Vec3::new(ray[0], ray[1], ray[2]));
+                if let Some((_, i)) = self.hit(o, d).filter(|&(t, _)| t <= max_depth) {
+                    image.rgb[(v * k.width + u) as usize] = encode(self.albedo_of(i));
+                }
+            }
+        }
+        image
     }
 }
 

@@ -16,7 +16,12 @@ pub fn demo_room() -> AnalyticScene {
     shapes.push(Shape::Cuboid { centre: v(-1.7, -0.6, 0.5), half: v(0.3, 0.5, 0.5) });
     shapes.push(Shape::Cuboid { centre: v(-0.6, 1.0, 0.2), half: v(0.25, 0.25, 0.2) });
     shapes.push(Shape::Sphere { centre: v(0.5, 0.3, 0.91), radius: 0.15 });
-    AnalyticScene { shapes }
+    // Linear albedos: pale walls, a wooden table, a blue cabinet, a red box, a yellow ball.
+    let wood = [0.40, 0.22, 0.09];
+    let mut albedo = vec![[0.70, 0.68, 0.62], wood];
+    albedo.extend([wood; 4]);
+    albedo.extend([[0.08, 0.16, 0.45], [0.55, 0.06, 0.04], [0.85, 0.65, 0.05]]);
+    AnalyticScene { shapes, albedo }
 }
 
 /// The demo camera: 320 × 240, fx = fy = 290 (about a Kinect's field of view).

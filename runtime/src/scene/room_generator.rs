@@ -381,8 +381,10 @@ impl RoomDescription {
             half: Vec3::new((hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0, (hi[2] - lo[2]) / 2.0),
         };
         let mut shapes = vec![slab([-t, -t, -t], [sx + t, sy + t, 0.0])];
+        let mut albedo = vec![FLOOR_ALBEDO];
         if self.ceiling {
             shapes.push(slab([-t, -t, sz], [sx + t, sy + t, sz + t]));
+            albedo.push(CEILING_ALBEDO);
         }
         // Walls 0/1 span x in [−t, sx + t]; walls 2/3 span y in [0, sy]. Openings split them.
         for wall in 0..4u8 {
@@ -415,10 +417,25 @@ impl RoomDescription {
         if let Some([x0, y0, x1, y1]) = self.corner {
             shapes.push(slab([x0, y0, 0.0], [x1, y1, sz]));
         }
-        shapes.extend(self.furniture.iter().flat_map(Furniture::shapes));
-        AnalyticScene { shapes }
+        albedo.resize(shapes.len(), WALL_ALBEDO);
+        for (i, f) in self.furniture.iter().enumerate() {
+            let pieces = f.shapes();
+            albedo.extend(std::iter::repeat_n(FURNITURE_ALBEDO[i % FURNITURE_ALBEDO.len()], pieces.len()));
+            shapes.extend(pieces);
+        }
+        AnalyticScene { shapes, albedo }
     }
 }
+
+/// Linear albedo of the floor (a mid wood).
+const FLOOR_ALBEDO: [f32; 3] = [0.30, 0.17, 0.08];
+/// Linear albedo of the ceiling.
+const CEILING_ALBEDO: [f32; 3] = [0.80, 0.80, 0.78];
+/// Linear albedo of the walls (and the corner block of L-shaped rooms).
+const WALL_ALBEDO: [f32; 3] = [0.66, 0.62, 0.54];
+/// Linear albedos of furniture, by piece in description order.
+const FURNITURE_ALBEDO: [[f32; 3]; 6] =
+    [[0.45, 0.25, 0.10], [0.10, 0.20, 0.45], [0.50, 0.08, 0.06], [0.12, 0.35, 0.12], [0.75, 0.60, 0.10], [0.20, 0.20, 0.22]];
 
 /// True if the footprints of `a` and `b`, grown by `clearance`, intersect.
 pub fn overlaps(a: &Furniture, b: &Furniture, clearance: f64) -> bool {

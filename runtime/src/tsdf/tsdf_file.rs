@@ -1,11 +1,11 @@
 //! The `.tsdf` file: a documented, versioned, checksummed sparse TSDF.
 //!
-//! # Format, version 1 (all integers and floats little-endian)
+//! # Format, versions 1 and 2 (all integers and floats little-endian)
 //!
 //! | offset | size | content |
 //! |---|---|---|
 //! | 0 | 8 | magic `SGNNTSDF` |
-//! | 8 | 4 | `u32` format version = 1 |
+//! | 8 | 4 | `u32` format version: 1, or 2 for a volume with colour |
 //! | 12 | 4 | `u32` header length `H` in bytes |
 //! | 16 | H | header, UTF-8 JSON (see [`TsdfHeader`]) |
 //! | | 12·N | `N` voxel coordinates, `i32` × 3 (x, y, z) |
@@ -14,7 +14,12 @@
 //! | | N | known state per voxel, `u8` (0 known empty, 1 near surface, 2 unobserved/behind) |
 //! | | 12·M | `M` free-space block coordinates, `i32` × 3 |
 //! | | 64·M | per block, 512 free-space bits as 8 × `u64` (voxel `x + 8y + 64z` of the block is bit `i % 64` of word `i / 64`) |
+//! | | 6·N | version 2 only: **linear** RGB per voxel, `u16` × 3, `0..=65535` for `0..=1` |
+//! | | 4·N | version 2 only: colour weight per voxel, `f32`, ≥ 0 (0 = no colour; RGB then 0) |
 //! | | 8 | `u64` FNV-1a-64 checksum of every preceding byte |
+//!
+//! A volume without colour is written as version 1, so files of earlier releases and their
+//! readers keep working; version 2 sets the header's `color` to `true`.
 //!
 //! `N` and `M` are the header's `voxels` and `free_blocks`. Voxels listed with a distance take
 //! precedence over free bits. A voxel neither listed nor free is unobserved. The known state
@@ -30,8 +35,8 @@ use crate::geometry::Vec3;
 
 /// File magic.
 pub const TSDF_MAGIC: &[u8; 8] = b"SGNNTSDF";
-/// The format version this build writes and reads.
-pub const TSDF_VERSION: u32 = 1;
+/// The newest format version this build writes and reads (1 is written for volumes without colour).
+pub const TSDF_VERSION: u32 = 2;
 
 /// Why a `.tsdf` file could not be read or written; always names the file.
 #[derive(Debug, thiserror::Error)]
@@ -83,6 +88,9 @@ pub struct TsdfHeader {
     /// Where the volume came from (scan folder, frames, parameters); free-form.
     #[serde(default)]
     pub source: serde_json::Value,
+    /// Version 2: the voxels carry colour (the colour section follows the free masks).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub color: bool,
 }
 
 /// A `.tsdf` file's content.
@@ -102,6 +110,8 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 pub fn encode_tsdf(volume: &TsdfVolume, source: serde_json::Value) -> Vec<u8> {
     let grid = volume.grid();
     let (mut coords, mut sdf, mut weight, mut known) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let with_color = volume.has_color();
+    let (mut rgb, mut color_weight) = (Vec::new(), Vec::new());
     let (mut free_coords, mut free_masks) = (Vec::new(), Vec::new());
     for bi in volume.sorted_block_indices() {
         let block = &volume.blocks()[bi];
@@ -111,6 +121,11 @@ pub fn encode_tsdf(volume: &TsdfVolume, source: serde_json::Value) -> Vec<u8> {
                 sdf.push(s);
                 weight.push(w);
                 known.push(KnownState::from_sdf(s) as u8);
+                if with_color {
+                    let c = block.color.as_deref().filter(|c| c.weight[i] > 0.0);
+                    rgb.push(c.map_or([0; 3], |c| c.rgb[i]));
+                    color_weight.push(c.map_or(0.0, |c| c.weight[i]));
+                }
             }
         }
         if block.free.iter().any(|&w| w != 0) {
@@ -118,9 +133,10 @@ pub fn encode_tsdf(volume: &TsdfVolume, source: serde_json::Value) -> Vec<u8> {
             free_masks.push(block.free);
         }
     }
+    let version = if with_color { 2 } else { 1 };
     let header = TsdfHeader {
         format: "sgnn-tsdf".into(),
-        version: TSDF_VERSION,
+        version,
         voxel_size_m: grid.voxel_size,
         truncation_voxels: volume.truncation(),
         sdf_unit: "voxel".into(),
@@ -131,11 +147,12 @@ pub fn encode_tsdf(volume: &TsdfVolume, source: serde_json::Value) -> Vec<u8> {
         voxels: coords.len() as u64,
         free_blocks: free_coords.len() as u64,
         source,
+        color: with_color,
     };
     let json = serde_json::to_vec_pretty(&header).unwrap_or_default();
     let mut out = Vec::with_capacity(16 + json.len() + coords.len() * 21 + free_coords.len() * 76 + 8);
     out.extend_from_slice(TSDF_MAGIC);
-    out.extend_from_slice(&TSDF_VERSION.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes());
     out.extend_from_slice(&(json.len() as u32).to_le_bytes());
     out.extend_from_slice(&json);
     coords.iter().flatten().for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
@@ -144,6 +161,8 @@ pub fn encode_tsdf(volume: &TsdfVolume, source: serde_json::Value) -> Vec<u8> {
     out.extend_from_slice(&known);
     free_coords.iter().flatten().for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
     free_masks.iter().flatten().for_each(|m| out.extend_from_slice(&m.to_le_bytes()));
+    rgb.iter().flatten().for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
+    color_weight.iter().for_each(|w| out.extend_from_slice(&w.to_le_bytes()));
     let sum = fnv1a(&out);
     out.extend_from_slice(&sum.to_le_bytes());
     out
@@ -193,8 +212,8 @@ fn parse_header(bytes: &[u8]) -> Result<(TsdfHeader, usize), String> {
         return Err("not a .tsdf file (bad magic; expected SGNNTSDF)".into());
     }
     let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-    if version != TSDF_VERSION {
-        return Err(format!("format version {version} is not supported (this build reads version {TSDF_VERSION})"));
+    if !(1..=TSDF_VERSION).contains(&version) {
+        return Err(format!("format version {version} is not supported (this build reads versions 1 to {TSDF_VERSION})"));
     }
     let hlen = u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]) as usize;
     let json = bytes.get(16..16 + hlen).ok_or_else(|| format!("header length {hlen} runs past the end of the file"))?;
@@ -207,6 +226,7 @@ fn parse_header(bytes: &[u8]) -> Result<(TsdfHeader, usize), String> {
     expect(header.sdf_unit == "voxel", "sdf_unit must be \"voxel\"")?;
     expect(header.axis_order == "xyz", "axis_order must be \"xyz\"")?;
     expect(header.block_size == BLOCK_SIZE as u32, "block_size must be 8")?;
+    expect(header.color == (version == 2), "header color must be true exactly in version 2")?;
     Ok((header, 16 + hlen))
 }
 
@@ -215,8 +235,11 @@ pub fn decode_tsdf(bytes: &[u8]) -> Result<TsdfFile, String> {
     let (header, start) = parse_header(bytes)?;
     let n = usize::try_from(header.voxels).map_err(|_| "voxel count too large")?;
     let m = usize::try_from(header.free_blocks).map_err(|_| "free block count too large")?;
-    let expected =
-        n.checked_mul(21).and_then(|a| m.checked_mul(76).and_then(|b| a.checked_add(b))).and_then(|p| p.checked_add(start + 8));
+    let per_voxel = if header.color { 31 } else { 21 };
+    let expected = n
+        .checked_mul(per_voxel)
+        .and_then(|a| m.checked_mul(76).and_then(|b| a.checked_add(b)))
+        .and_then(|p| p.checked_add(start + 8));
     match expected {
         Some(e) if e == bytes.len() => {}
         Some(e) => {
@@ -242,6 +265,12 @@ pub fn decode_tsdf(bytes: &[u8]) -> Result<TsdfFile, String> {
     let known = c.take(n, "known states")?;
     let free_coords = i32s(c.take(12 * m, "free block coordinates")?);
     let masks = c.take(64 * m, "free masks")?;
+    let (rgb, color_weight) = if header.color {
+        let u16s = |s: &[u8]| s.chunks_exact(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect::<Vec<_>>();
+        (u16s(c.take(6 * n, "colours")?), f32s(c.take(4 * n, "colour weights")?))
+    } else {
+        (Vec::new(), Vec::new())
+    };
 
     let tau = header.truncation_voxels;
     let mut volume = TsdfVolume::new(grid, tau);
@@ -264,6 +293,15 @@ pub fn decode_tsdf(bytes: &[u8]) -> Result<TsdfFile, String> {
             return Err(format!("voxel {v:?} is listed twice"));
         }
         volume.set_fused(v, s, w).map_err(|e| e.to_string())?;
+        if let Some(&cw) = color_weight.get(i) {
+            if !(cw.is_finite() && cw >= 0.0) {
+                return Err(format!("voxel {v:?}: colour weight {cw} must be a number ≥ 0"));
+            }
+            if cw > 0.0 {
+                let c = [rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2]].map(|x| f32::from(x) / 65535.0);
+                volume.set_color(v, c, cw).map_err(|e| e.to_string())?;
+            }
+        }
     }
     let mut seen_blocks = FxHashSet::default();
     for j in 0..m {

@@ -140,9 +140,14 @@ pub struct CompleteArgs {
     /// the scan; by default such stray poses (tracking jumps) are skipped and counted.
     #[arg(long)]
     pub keep_stray: bool,
-    /// Vertex colours.
-    #[arg(long, value_enum, default_value_t = ColorArg::None)]
-    pub color: ColorArg,
+    /// Vertex colours (`COLOR_0`, linear): `rgb` the scan's colour frames (the default when the
+    /// scan or .tsdf has colour), `height` a ramp by height, `none` (the default otherwise).
+    #[arg(long, value_enum)]
+    pub color: Option<ColorArg>,
+    /// With `rgb`: the colour of completed surface: `nearest` (the nearest observed colour along
+    /// the surface) or `flat` (a uniform grey, so completion stands out).
+    #[arg(long, value_enum, default_value_t = CompletedColorArg::Nearest)]
+    pub completed_color: CompletedColorArg,
     /// Write a JSON summary here as well.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
@@ -170,6 +175,9 @@ pub struct FusionArgs {
     /// data generation) instead of the default point-to-plane distances.
     #[arg(long)]
     pub projective: bool,
+    /// Do not fuse the scan's colour frames (they are fused by default where the scan has them).
+    #[arg(long)]
+    pub no_color: bool,
 }
 
 #[derive(Debug, Args)]
@@ -237,13 +245,23 @@ pub enum CompressArg {
     Meshopt,
 }
 
-#[derive(Clone, Copy, Debug, Default, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ColorArg {
-    /// No vertex colours.
-    #[default]
-    None,
+    /// The scan's fused colour (linear RGB from its sRGB frames).
+    Rgb,
     /// Colour vertices by height.
     Height,
+    /// No vertex colours.
+    None,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum CompletedColorArg {
+    /// The colour of the nearest observed surface (along the surface, else in space).
+    #[default]
+    Nearest,
+    /// A flat grey.
+    Flat,
 }
 
 #[derive(Debug, Args)]
@@ -253,9 +271,10 @@ pub struct MeshArgs {
     /// Output mesh: .glb (glTF 2.0, metres, +Y up) or .ply (binary, the grid's z-up frame).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Vertex colours.
-    #[arg(long, value_enum, default_value_t = ColorArg::None)]
-    pub color: ColorArg,
+    /// Vertex colours: `rgb` (the fused colour; the default when the .tsdf has colour),
+    /// `height`, or `none` (the default otherwise).
+    #[arg(long, value_enum)]
+    pub color: Option<ColorArg>,
     /// GLB storage: `none` (float), `quantize` (KHR_mesh_quantization: 16-bit positions on 1/64
     /// of the voxel grid, error at most 1/128 voxel for meshes up to 1024 voxels across, coarser
     /// steps beyond) or `meshopt` (the quantisation, compressed with EXT_meshopt_compression).
@@ -296,9 +315,13 @@ pub struct DemoArgs {
     pub tsdf: Option<PathBuf>,
     #[command(flatten)]
     pub fusion: FusionArgs,
-    /// Vertex colours.
-    #[arg(long, value_enum, default_value_t = ColorArg::Height)]
+    /// Vertex colours: `rgb` (the room's albedo, rendered into colour frames and fused; default),
+    /// `height` or `none`.
+    #[arg(long, value_enum, default_value_t = ColorArg::Rgb)]
     pub color: ColorArg,
+    /// With --model and `rgb`: the colour of completed surface (`nearest` or `flat`).
+    #[arg(long, value_enum, default_value_t = CompletedColorArg::Nearest, requires = "model")]
+    pub completed_color: CompletedColorArg,
     /// Complete the fused scan with this model bundle before meshing (fused at the model's voxel
     /// size and truncation, which then replace --voxel-size and --trunc).
     #[arg(short, long)]

@@ -12,9 +12,9 @@ use sgnn_runtime::fusion::{FusionParams, fuse_scan_multi_within};
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
 use sgnn_runtime::tsdf::{read_tsdf, write_tsdf};
 
-use crate::args::CompleteArgs;
+use crate::args::{ColorArg, CompleteArgs, CompletedColorArg};
 use crate::fuse::{UpChoice, choose_up, layout, parse_intrinsics};
-use crate::mesh::{apply_budget, budget_row, extract, mesh_rows, write_mesh_with};
+use crate::mesh::{apply_budget, budget_row, extract, flatten_completed_colors, mesh_rows, write_mesh_with};
 use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress, spinner, write_summary};
 
 /// Output voxel size for scan folders when `--voxel-size` is not given, metres.
@@ -38,6 +38,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let m = &bundle.manifest;
     let t = Instant::now();
     let mut up_choice: Option<UpChoice> = None;
+    let mut color_row: Option<String> = None;
     let (input, mut fine, source) = if a.input.is_dir() {
         let voxel_size = a.voxel_size.unwrap_or(DEFAULT_OUTPUT_VOXEL_SIZE);
         let k = voxel_ratio(m.voxel_size_m, voxel_size).ok_or_else(|| {
@@ -49,8 +50,14 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
                 m.voxel_size_m / 2.0
             )
         })?;
-        let params =
-            FusionParams { voxel_size: m.voxel_size_m, truncation_voxels: m.truncation_voxels, ..FusionParams::default() };
+        // Colour is fused only into the volume that is meshed (unless --color says otherwise).
+        let rgb = matches!(a.color, None | Some(ColorArg::Rgb));
+        let params = FusionParams {
+            voxel_size: m.voxel_size_m,
+            truncation_voxels: m.truncation_voxels,
+            color: rgb && k == 1,
+            ..FusionParams::default()
+        };
         let selection: FrameSelection = a.frames.parse()?;
         let options = ScanOptions {
             layout: a.layout.map(layout),
@@ -65,7 +72,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         up_choice = Some(choice);
         let mut all = vec![params];
         if k > 1 {
-            all.push(FusionParams { voxel_size, ..params });
+            all.push(FusionParams { voxel_size, color: rgb, ..params });
         }
         let bar = progress(quiet, "fusing");
         let mut fused = fuse_scan_multi_within(&scan, &selection, &all, up, &bundle.budget, &bar).context("fusion failed")?;
@@ -77,6 +84,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         );
         let fine = if k > 1 { fused.pop().map(|(f, _)| f) } else { None };
         let (v, report) = fused.pop().context("fusion returned no volume")?;
+        color_row = Some(crate::fuse::color_text(&scan, &report, rgb));
         // At the model's voxel size the scan's own values are kept where it observed, as at a finer one.
         let fine = fine.or_else(|| (!a.raw).then(|| v.clone()));
         let sizes = if k > 1 { format!("{voxel_size} m and {} m", m.voxel_size_m) } else { format!("{} m", m.voxel_size_m) };
@@ -135,12 +143,16 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let t = Instant::now();
     let out_volume = fine.as_ref().unwrap_or(&done.volume);
     let mut mesh = extract(out_volume, a.color)?;
+    let flat = a.completed_color == CompletedColorArg::Flat && mesh.colors.is_some();
     // The attributes also mark the observed/completed boundary that simplification keeps.
-    if a.attributes || a.max_triangles.is_some() {
+    if a.attributes || a.max_triangles.is_some() || flat {
         match (&fine, &blend) {
             (Some(f), Some(b)) => annotate_blended(&mut mesh, &done, f, b),
             _ => annotate_mesh(&mut mesh, &done, &input),
         }
+    }
+    if flat {
+        flatten_completed_colors(&mut mesh);
     }
     let voxel = out_volume.grid().voxel_size;
     let (mut mesh, simplified) = apply_budget(mesh, a.max_triangles, voxel)?;
@@ -183,6 +195,14 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         ),
         ("levels", per_level.join(", ")),
         ("up", up_choice.as_ref().map_or_else(|| "as fused in the .tsdf".into(), UpChoice::text)),
+        (
+            "colour",
+            match (&color_row, mesh.colors.is_some()) {
+                (Some(c), _) => c.clone(),
+                (None, true) => "from the .tsdf".into(),
+                (None, false) => "none".into(),
+            },
+        ),
         (
             "kernel maps",
             format!(
@@ -260,6 +280,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "keep": rule.as_ref().map_or("all".to_string(), |(r, _)| r.to_string()),
             "rule_removed_voxels": rule.as_ref().map(|(_, g)| g.removed),
             "triangles": mesh.triangle_count(),
+            "vertex_colors": mesh.colors.is_some(),
             "simplified": simplified,
             "observed_area_m2": areas.observed_m2,
             "completed_area_m2": areas.completed_m2,

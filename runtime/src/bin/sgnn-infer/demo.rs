@@ -7,14 +7,14 @@ use anyhow::{Context, bail};
 use rayon::prelude::*;
 use sgnn_runtime::bundle::{Bundle, annotate_blended, annotate_mesh, blend_completion, complete_volume};
 use sgnn_runtime::fusion::Integrator;
-use sgnn_runtime::geometry::{UpAlignment, Vec3};
+use sgnn_runtime::geometry::{ColorCamera, UpAlignment, Vec3};
 use sgnn_runtime::scan::{ScanLayout, ScanWriter};
 use sgnn_runtime::scene::{demo_camera, demo_room, demo_trajectory};
 use sgnn_runtime::tsdf::write_tsdf;
 
-use crate::args::DemoArgs;
+use crate::args::{ColorArg, CompletedColorArg, DemoArgs};
 use crate::fuse::{fusion_params, volume_summary};
-use crate::mesh::{extract, mesh_rows, write_mesh};
+use crate::mesh::{extract, flatten_completed_colors, mesh_rows, write_mesh};
 use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress, spinner};
 
 pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
@@ -30,6 +30,8 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         check_output(p, &["glb", "ply"])?;
     }
     let mut params = fusion_params(&a.fusion)?;
+    // `--color rgb` needs the colour fused; `--no-color` with it falls back to none.
+    let color = if a.color == ColorArg::Rgb && !params.color { ColorArg::None } else { a.color };
     let bundle = match &a.model {
         Some(m) => {
             let mut b = Bundle::load(m).with_context(|| format!("loading the model {}", m.display()))?;
@@ -46,8 +48,11 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
     let scene = demo_room();
     let camera = demo_camera();
     let poses = demo_trajectory(a.frames);
+    // Colour frames from the room's albedo, taken by a camera registered with the depth camera.
+    let rgb = a.color == ColorArg::Rgb && params.color;
+    let color_camera = rgb.then(|| ColorCamera::registered(&camera, camera.width, camera.height));
     let mut writer = match &a.scan_dir {
-        Some(d) => Some(ScanWriter::create(d, ScanLayout::Sgnn, camera)?),
+        Some(d) => Some(ScanWriter::create_rgbd(d, ScanLayout::Sgnn, camera, color_camera)?),
         None => None,
     };
     // The room is z-up already; the up vector is stated so that the TSDF records it.
@@ -56,12 +61,15 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
     let bar = progress(quiet, "scanning");
     bar.set_length(poses.len() as u64);
     for chunk in poses.chunks(16) {
-        let images: Vec<_> = chunk.par_iter().map(|p| scene.render_depth(&camera, p, 8.0)).collect();
-        for (image, pose) in images.iter().zip(chunk) {
+        let images: Vec<_> = chunk
+            .par_iter()
+            .map(|p| (scene.render_depth(&camera, p, 8.0), rgb.then(|| scene.render_color(&camera, p, 8.0))))
+            .collect();
+        for ((image, color), pose) in images.iter().zip(chunk) {
             if let Some(w) = writer.as_mut() {
-                w.push(image, pose)?;
+                w.push_rgbd(image, color.as_ref(), pose)?;
             }
-            integrator.integrate(image, &camera, pose);
+            integrator.integrate_rgbd(image, color.as_ref().zip(color_camera.as_ref()), &camera, pose);
             bar.inc(1);
         }
     }
@@ -88,12 +96,12 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
             let seconds = t.elapsed().as_secs_f64();
             spin.finish_and_clear();
             if let Some(p) = &a.input_mesh {
-                let input_mesh = extract(&volume, a.color)?;
+                let input_mesh = extract(&volume, Some(color))?;
                 write_mesh(p, &check_output(p, &["glb", "ply"])?, &input_mesh)?;
                 rows.push(("input mesh", format!("{} triangles → {}", input_mesh.triangle_count(), p.display())));
             }
             let mesh = if a.raw {
-                let mut mesh = extract(&done.volume, a.color)?;
+                let mut mesh = extract(&done.volume, Some(color).filter(|&c| c != ColorArg::Rgb))?;
                 if a.attributes {
                     annotate_mesh(&mut mesh, &done, &volume);
                 }
@@ -102,9 +110,16 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
                 // The scan's own values where it observed, the completion elsewhere.
                 let mut blended = volume.clone();
                 let stats = blend_completion(&mut blended, &done.volume).context("blending the completion into the scan")?;
-                let mut mesh = extract(&blended, a.color)?;
-                if a.attributes {
+                let mut mesh = extract(&blended, Some(color))?;
+                let flat = a.completed_color == CompletedColorArg::Flat && mesh.colors.is_some();
+                if a.attributes || flat {
                     annotate_blended(&mut mesh, &done, &blended, &stats);
+                }
+                if flat {
+                    flatten_completed_colors(&mut mesh);
+                }
+                if !a.attributes {
+                    mesh.scalars.clear();
                 }
                 mesh
             };
@@ -119,7 +134,7 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
             ));
             mesh
         }
-        _ => extract(&volume, a.color)?,
+        _ => extract(&volume, Some(color))?,
     };
     write_mesh(&a.output, &ext, &mesh)?;
     rows.extend(mesh_rows(&mesh));

@@ -25,6 +25,7 @@ pub fn fusion_params(a: &FusionArgs) -> anyhow::Result<FusionParams> {
         depth_max: a.depth_max,
         carve_free_space: !a.no_carve,
         point_to_plane: !a.projective,
+        color: !a.no_color,
         ..FusionParams::default()
     };
     params.validate()?;
@@ -198,6 +199,7 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
             ),
         ),
         ("grid", format!("{} m voxels, truncation {} voxels, {}", params.voxel_size, params.truncation_voxels, up.text())),
+        ("colour", color_text(&scan, &report, params.color)),
     ];
     head.append(&mut rows);
     head.push((
@@ -218,8 +220,8 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
             "output": a.output.display().to_string(),
             "frames_used": report.frames_used,
             "frames_skipped": report.frames_skipped,
-        "frames_stray": scan.skipped.iter().filter(|s| s.is_stray()).count(),
             "frames_stray": stray,
+            "frames_with_color": report.frames_with_color,
             "frames_unselected": report.frames_unselected,
             "voxel_size": params.voxel_size,
             "truncation_voxels": params.truncation_voxels,
@@ -240,6 +242,22 @@ pub fn run(a: FuseArgs, quiet: bool) -> anyhow::Result<()> {
         write_summary(p, &summary)?;
     }
     Ok(())
+}
+
+/// What was done with the scan's colour frames, for the summary.
+pub fn color_text(scan: &Scan, report: &sgnn_runtime::fusion::FusionReport, fused: bool) -> String {
+    match (&scan.color, fused) {
+        (None, _) => "none (the scan has no colour frames)".into(),
+        (Some(_), false) => "not fused (--no-color / --color none)".into(),
+        (Some(c), true) => format!(
+            "{} of {} frames fused ({}×{} colour camera{})",
+            report.frames_with_color,
+            report.frames_used,
+            c.intrinsics.width,
+            c.intrinsics.height,
+            if c.depth_to_color == sgnn_runtime::geometry::Rigid3::IDENTITY { "" } else { ", offset from the depth camera" }
+        ),
+    }
 }
 
 pub fn up_text(a: &UpAlignment) -> String {

@@ -14,13 +14,34 @@ use crate::report::{check_output, mib, peak_rss_bytes, print_rows, spinner, writ
 
 pub const GENERATOR: &str = concat!("sgnn-infer ", env!("CARGO_PKG_VERSION"));
 
-/// Extracts the mesh of `volume`, coloured as asked.
-pub fn extract(volume: &TsdfVolume, color: ColorArg) -> anyhow::Result<TriMesh> {
+/// Extracts the mesh of `volume`, coloured as asked (`None`: the fused colour if the volume has
+/// any, else none).
+pub fn extract(volume: &TsdfVolume, color: Option<ColorArg>) -> anyhow::Result<TriMesh> {
+    if color == Some(ColorArg::Rgb) && !volume.has_color() {
+        anyhow::bail!(
+            "--color rgb: the volume has no colour (the scan has no colour frames, or it was fused with --no-color); \
+             use --color height or none"
+        );
+    }
     let mut mesh = marching_cubes(volume).context("marching cubes failed")?;
-    if let ColorArg::Height = color {
-        mesh.color_by_height();
+    match color {
+        Some(ColorArg::Height) => mesh.color_by_height(),
+        Some(ColorArg::None) => mesh.colors = None,
+        Some(ColorArg::Rgb) | None => {}
     }
     Ok(mesh)
+}
+
+/// Gives every completed vertex (`_OBSERVED` < 1) the flat colour, if the mesh has colours.
+pub fn flatten_completed_colors(mesh: &mut TriMesh) {
+    let Some(observed) = mesh.scalars.iter().find(|(n, _)| n == "OBSERVED").map(|(_, v)| v.clone()) else { return };
+    if let Some(colors) = mesh.colors.as_mut() {
+        for (c, o) in colors.iter_mut().zip(observed) {
+            if o < 1.0 {
+                *c = sgnn_runtime::mesh::to_rgba8(sgnn_runtime::mesh::FLAT_COLOR);
+            }
+        }
+    }
 }
 
 /// Writes `mesh` as `.glb` or `.ply` by the extension `ext` of `path`.
@@ -101,6 +122,9 @@ pub fn mesh_rows(mesh: &TriMesh) -> Vec<(&'static str, String)> {
         ("components", format!("{} (largest {} triangles)", components.len(), components.first().copied().unwrap_or(0))),
         ("open edges", format!("{} (at the edge of what was observed)", edges.boundary)),
     ];
+    if mesh.colors.is_some() {
+        rows.push(("colour", "per vertex (COLOR_0, linear RGB)".into()));
+    }
     if let Some((lo, hi)) = mesh.bounds() {
         rows.push(("extent", format!("{:.2} × {:.2} × {:.2} m (grid frame, z up)", hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])));
     }
