@@ -28,7 +28,11 @@ fn color_pose(pose: &CameraToWorld, camera: &ColorCamera) -> CameraToWorld {
 }
 
 /// Frames of the demo room: depth from the depth camera, colour from `camera`.
-fn rgbd_frames(scene: &AnalyticScene, camera: &ColorCamera, n: usize) -> Vec<(sgnn_runtime::scan::DepthImage, ColorImage, CameraToWorld)> {
+fn rgbd_frames(
+    scene: &AnalyticScene,
+    camera: &ColorCamera,
+    n: usize,
+) -> Vec<(sgnn_runtime::scan::DepthImage, ColorImage, CameraToWorld)> {
     let k = demo_camera();
     demo_trajectory(n)
         .into_iter()
@@ -82,14 +86,9 @@ fn fused_colour_matches_the_albedo_in_every_layout() {
         let back = scan.load_color(&scan.frames[3]).expect("load").expect("colour");
         assert_eq!(back, frames[3].1, "{layout}: colour PNG round trip");
 
-        let (volume, report) = fuse_scan(
-            &scan,
-            &FrameSelection::All,
-            FusionParams::default(),
-            UpAlignment::NONE,
-            &indicatif::ProgressBar::hidden(),
-        )
-        .expect("fuse");
+        let (volume, report) =
+            fuse_scan(&scan, &FrameSelection::All, FusionParams::default(), UpAlignment::NONE, &indicatif::ProgressBar::hidden())
+                .expect("fuse");
         assert_eq!(report.frames_with_color, frames.len(), "{layout}");
         let mesh = marching_cubes(&volume).expect("mesh");
         let (mean, bad) = albedo_error(&scene, &mesh);
@@ -168,7 +167,8 @@ fn tsdf_version_2_keeps_colour_and_version_1_stays_readable() {
     let scene = demo_room();
     let camera = ColorCamera::registered(&demo_camera(), 320, 240);
     let frames = rgbd_frames(&scene, &camera, 6);
-    let mut integrator = Integrator::new(FusionParams { voxel_size: 0.04, ..FusionParams::default() }, UpAlignment::NONE).expect("params");
+    let mut integrator =
+        Integrator::new(FusionParams { voxel_size: 0.04, ..FusionParams::default() }, UpAlignment::NONE).expect("params");
     for (depth, color, pose) in &frames {
         integrator.integrate_rgbd(depth, Some((color, &camera)), &demo_camera(), pose);
     }
@@ -246,7 +246,8 @@ fn png_variants_decode_to_the_same_colours() {
         let im = ColorImage::read(p).expect("decode");
         assert_eq!(im.rgb, rgb, "{}", p.display());
     }
-    let gray = write("gray.png", png::ColorType::Grayscale, png::BitDepth::Eight, (0..w * h).map(|i| i as u8 * 10).collect(), None);
+    let gray =
+        write("gray.png", png::ColorType::Grayscale, png::BitDepth::Eight, (0..w * h).map(|i| i as u8 * 10).collect(), None);
     let im = ColorImage::read(&gray).expect("gray");
     assert_eq!(im.rgb[4], [40, 40, 40]);
     assert!((im.linear(4, 0)[0] - srgb_to_linear(40.0 / 255.0)).abs() < 1e-7);
@@ -306,9 +307,9 @@ fn the_cli_fuses_colour_by_default_and_says_so() {
     if let Ok(gltf) = crate::support::read_gltf_independently(&glb) {
         let got: Vec<f64> = gltf["colors"].as_array().expect("colors").iter().map(|v| v.as_f64().expect("number")).collect();
         assert_eq!(got.len(), 3 * colors.len(), "one COLOR_0 per vertex");
-        for k in 0..3 {
+        for (k, want) in mean.iter().enumerate() {
             let m = got.iter().skip(k).step_by(3).sum::<f64>() / colors.len() as f64;
-            assert!((m - mean[k]).abs() < 1e-3, "channel {k}: {m} vs {}", mean[k]);
+            assert!((m - want).abs() < 1e-3, "channel {k}: {m} vs {want}");
         }
     }
     // Without colour: `--no-color`, then `--color rgb` is refused with the reason.

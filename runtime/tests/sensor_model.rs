@@ -63,8 +63,7 @@ fn range_limits_grazing_angles_and_edges_drop_out() {
     let out = SensorModel::default().apply(&far, &k, &mut SplitMix64::new(1));
     assert!(out.depth.iter().all(|&d| d == 0.0), "beyond 4 m is invalid");
     // A floor seen at a shallow angle: the far part (grazing) drops out, the near part stays.
-    let floor =
-        AnalyticScene::new(vec![Shape::Cuboid { centre: Vec3::new(0.0, 0.0, -0.5), half: Vec3::new(20.0, 20.0, 0.5) }]);
+    let floor = AnalyticScene::new(vec![Shape::Cuboid { centre: Vec3::new(0.0, 0.0, -0.5), half: Vec3::new(20.0, 20.0, 0.5) }]);
     let pose = look([0.0, 0.0, 0.5], [3.0, 0.0, 0.0]);
     let clean = floor.render_depth(&k, &pose, 10.0);
     let model = SensorModel { edge_dropout: 0.0, ..SensorModel::default() };

@@ -422,7 +422,12 @@ impl Integrator {
 
     /// [`Integrator::prepare`] with the frame's colour image (looked up per depth pixel through
     /// the colour camera); the colour is left out if [`FusionParams::color`] is off.
-    pub fn prepare_rgbd(&self, image: &DepthImage, color: Option<(&ColorImage, &ColorCamera)>, k: &PinholeIntrinsics) -> PreparedFrame {
+    pub fn prepare_rgbd(
+        &self,
+        image: &DepthImage,
+        color: Option<(&ColorImage, &ColorCamera)>,
+        k: &PinholeIntrinsics,
+    ) -> PreparedFrame {
         let mut frame = PreparedFrame::new(image, k, &self.params);
         if let (Some((im, camera)), true) = (color, self.params.color) {
             frame.add_color(im, camera);
@@ -499,7 +504,8 @@ impl Integrator {
         }
 
         let color = if p.color { frame.color.as_deref() } else { None };
-        let ctx = FrameContext { frame, color, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
+        let ctx =
+            FrameContext { frame, color, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
         self.volume.blocks_mut().par_iter_mut().filter(|b| b.stamp == stamp || b.carve_stamp == stamp).for_each(|block| {
             if block.stamp == stamp {
                 ctx.integrate_band(block);
@@ -751,10 +757,10 @@ impl FrameContext<'_> {
                 }
             }
         });
-        if let Some(c) = colors {
-            if c.weight.iter().any(|&w| w > 0.0) {
-                block.color = Some(c);
-            }
+        if let Some(c) = colors
+            && c.weight.iter().any(|&w| w > 0.0)
+        {
+            block.color = Some(c);
         }
         // A block allocated by the conservative tile test that no voxel of which was updated
         // (and never was) holds no distances: keep it free-space only.

@@ -108,6 +108,9 @@ fn block_cubes(volume: &TsdfVolume, block: &Block) -> (Vec<([i32; 3], u8)>, Vec<
     (cubes, edges)
 }
 
+/// Per edge vertex: position, fallback normal direction, and colour (if the volume has colour).
+type EdgeVertices = (Vec<[f32; 3]>, (Vec<[f32; 3]>, Vec<Option<[f32; 3]>>));
+
 /// The cubes of one block that produce triangles (corner voxel, case index) and their edge keys.
 type BlockCubes = (Vec<([i32; 3], u8)>, Vec<u64>);
 
@@ -130,7 +133,7 @@ pub fn marching_cubes(volume: &TsdfVolume) -> Result<TriMesh, MeshRangeError> {
     let vs = volume.grid().voxel_size;
     let value = |v: [i32; 3]| volume.get(v);
     let with_color = volume.has_color();
-    let (positions, (directions, colors)): (Vec<[f32; 3]>, (Vec<[f32; 3]>, Vec<Option<[f32; 3]>>)) = edges
+    let (positions, (directions, colors)): EdgeVertices = edges
         .par_iter()
         .map(|&key| {
             let (v, axis) = edge_of_key(key);

@@ -123,9 +123,7 @@ impl ColorImage {
         let (u1, v1) = ((u0 + 1).min(self.width - 1), (v0 + 1).min(self.height - 1));
         let (fu, fv) = (u - u0 as f32, v - v0 as f32);
         let [a, b, c, d] = [(u0, v0), (u1, v0), (u0, v1), (u1, v1)].map(|(x, y)| self.linear(x, y));
-        Some(std::array::from_fn(|k| {
-            (a[k] * (1.0 - fu) + b[k] * fu) * (1.0 - fv) + (c[k] * (1.0 - fu) + d[k] * fu) * fv
-        }))
+        Some(std::array::from_fn(|k| (a[k] * (1.0 - fu) + b[k] * fu) * (1.0 - fv) + (c[k] * (1.0 - fu) + d[k] * fu) * fv))
     }
 
     /// Reads a PNG (8- or 16-bit; grey, grey+alpha, RGB, RGBA or palette) or a JPEG, chosen by

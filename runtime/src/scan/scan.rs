@@ -71,7 +71,9 @@ pub enum ScanError {
     #[error(transparent)]
     Color(#[from] ColorImageError),
     /// A colour image's size differs from the colour camera's.
-    #[error("{path}: colour image is {found_w}×{found_h}, but the colour camera (its intrinsics or the first colour frame) is {width}×{height}")]
+    #[error(
+        "{path}: colour image is {found_w}×{found_h}, but the colour camera (its intrinsics or the first colour frame) is {width}×{height}"
+    )]
     ColorSizeMismatch {
         /// The file.
         path: PathBuf,
@@ -404,9 +406,8 @@ fn color_files(dir: &Path, suffix: &str) -> Result<rustc_hash::FxHashMap<String,
             _ => continue,
         };
         let Some(stem) = name[..stem.len()].strip_suffix(suffix) else { continue };
-        let better = map.get(stem).is_none_or(|q: &PathBuf| {
-            rank == 0 && q.extension().is_some_and(|e| !e.eq_ignore_ascii_case("png"))
-        });
+        let better =
+            map.get(stem).is_none_or(|q: &PathBuf| rank == 0 && q.extension().is_some_and(|e| !e.eq_ignore_ascii_case("png")));
         if better {
             map.insert(stem.to_string(), p);
         }

@@ -142,7 +142,12 @@ impl ScanWriter {
 
     /// Appends one frame with its colour image (which must match the colour camera given to
     /// [`ScanWriter::create_rgbd`]).
-    pub fn push_rgbd(&mut self, image: &DepthImage, color: Option<&ColorImage>, pose: &CameraToWorld) -> Result<(), ScanWriteError> {
+    pub fn push_rgbd(
+        &mut self,
+        image: &DepthImage,
+        color: Option<&ColorImage>,
+        pose: &CameraToWorld,
+    ) -> Result<(), ScanWriteError> {
         if let Some(c) = color {
             let problem = match &self.color {
                 None => Some("a colour image, but the scan was created without a colour camera".to_string()),
