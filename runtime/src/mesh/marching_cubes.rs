@@ -185,7 +185,7 @@ pub fn marching_cubes(volume: &TsdfVolume) -> Result<TriMesh, MeshRangeError> {
     mesh.normals = vertex_normals(&mesh, &directions);
     if with_color {
         // Vertices no fused colour reaches (completed surface) take the nearest one along the surface.
-        let filled = fill_vertex_colors(&mesh.positions, &mesh.triangles, &colors, COLOR_FILL_VOXELS * vs);
+        let filled = fill_vertex_colors(&mesh.positions, Some(&mesh.normals), &mesh.triangles, &colors, COLOR_FILL_VOXELS * vs);
         mesh.colors = Some(filled.into_iter().map(to_rgba8).collect());
     }
     Ok(mesh)

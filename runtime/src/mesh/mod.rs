@@ -21,4 +21,4 @@ pub use render::{Frame, Image, View, render, render_panels};
 pub use simplify::{SimplifyError, SimplifyReport, simplify_mesh};
 pub use tri_mesh::{EdgeReport, TriMesh};
 pub use triangle_distance::{TriangleDistance, nearest_in_rings, point_triangle_distance};
-pub use vertex_colors::{FLAT_COLOR, fill_vertex_colors, to_rgba8};
+pub use vertex_colors::{CREASE_COS, FLAT_COLOR, fill_vertex_colors, to_rgba8};

@@ -9,11 +9,17 @@ use rustc_hash::FxHashMap;
 /// The colour of vertices that no coloured vertex reaches (linear RGB, a mid grey).
 pub const FLAT_COLOR: [f32; 3] = [0.35, 0.35, 0.35];
 
+/// A colour spreads first only to vertices whose normal is within about 35° (this cosine) of
+/// the normal of the vertex it came from; elsewhere only where it could not reach otherwise.
+pub const CREASE_COS: f32 = 0.82;
+
 /// Fills the `None` entries of `colors` (one per vertex of `positions`/`triangles`):
 ///
 /// 1. the colour of the coloured vertex nearest along the mesh's edges (geodesic distance over
-///    edge lengths, multi-source Dijkstra), so a filled hole in a floor takes the floor's colour
-///    and not the table's above it;
+///    edge lengths, multi-source Dijkstra), first only onto vertices facing the way the colour's
+///    source faces (normals within [`CREASE_COS`], if `normals` are given), so a filled hole in a
+///    floor takes the floor's colour and not that of the box standing in it (even across a
+///    rounded junction) or the table above it; then over all edges for what is left;
 /// 2. for vertices whose component has no colour at all: the nearest coloured vertex in space
 ///    within `max_distance` metres;
 /// 3. otherwise [`FLAT_COLOR`].
@@ -21,6 +27,7 @@ pub const FLAT_COLOR: [f32; 3] = [0.35, 0.35, 0.35];
 /// Deterministic: ties go to the lower vertex index.
 pub fn fill_vertex_colors(
     positions: &[[f32; 3]],
+    normals: Option<&[[f32; 3]]>,
     triangles: &[[u32; 3]],
     colors: &[Option<[f32; 3]>],
     max_distance: f32,
@@ -55,28 +62,46 @@ pub fn fill_vertex_colors(
         let (p, q) = (positions[a], positions[b]);
         (((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)) as f64).sqrt()
     };
-    // Dijkstra from every coloured vertex at once; a vertex inherits its source's colour.
-    let mut dist = vec![f64::INFINITY; n];
-    let mut heap: BinaryHeap<Reverse<(OrderedF64, u32)>> = BinaryHeap::new();
-    for (i, c) in colors.iter().enumerate() {
-        if c.is_some() {
-            dist[i] = 0.0;
-            heap.push(Reverse((OrderedF64(0.0), i as u32)));
+    let facing = |i: usize, j: usize| {
+        normals.is_none_or(|nv| {
+            let (a, b) = (nv[i], nv[j]);
+            a[0] * b[0] + a[1] * b[1] + a[2] * b[2] >= CREASE_COS
+        })
+    };
+    // The coloured vertex each vertex's colour came from.
+    let mut source: Vec<u32> = (0..n as u32).collect();
+    // Dijkstra from every coloured vertex at once; a vertex inherits its source's colour. Pass 1
+    // spreads over smooth edges from the fused colours, pass 2 over every edge from all colours so far.
+    for pass in 0..2 {
+        if normals.is_none() && pass == 1 {
+            break;
         }
-    }
-    while let Some(Reverse((OrderedF64(d), i))) = heap.pop() {
-        let i = i as usize;
-        if d > dist[i] {
-            continue;
+        let mut dist = vec![f64::INFINITY; n];
+        let mut heap: BinaryHeap<Reverse<(OrderedF64, u32)>> = BinaryHeap::new();
+        for (i, c) in out.iter().enumerate() {
+            if c.is_some() {
+                dist[i] = 0.0;
+                heap.push(Reverse((OrderedF64(0.0), i as u32)));
+            }
         }
-        let c = out[i];
-        for &j in &adj[start[i]..start[i + 1]] {
-            let j = j as usize;
-            let nd = d + len(i, j);
-            if nd < dist[j] {
-                dist[j] = nd;
-                out[j] = c;
-                heap.push(Reverse((OrderedF64(nd), j as u32)));
+        while let Some(Reverse((OrderedF64(d), i))) = heap.pop() {
+            let i = i as usize;
+            if d > dist[i] {
+                continue;
+            }
+            let (c, src) = (out[i], source[i]);
+            for &j in &adj[start[i]..start[i + 1]] {
+                let j = j as usize;
+                if pass == 0 && !facing(src as usize, j) {
+                    continue;
+                }
+                let nd = d + len(i, j);
+                if nd < dist[j] {
+                    dist[j] = nd;
+                    out[j] = c;
+                    source[j] = src;
+                    heap.push(Reverse((OrderedF64(nd), j as u32)));
+                }
             }
         }
     }
@@ -179,14 +204,45 @@ mod tests {
         let mut colors = vec![None; positions.len()];
         colors[0] = Some(red);
         colors[5] = Some(blue);
-        let out = fill_vertex_colors(&positions, &triangles, &colors, 2.0);
+        let out = fill_vertex_colors(&positions, None, &triangles, &colors, 2.0);
         assert_eq!(out[0], red);
         assert_eq!(out[1], red);
         assert_eq!(out[2], red);
         assert_eq!(out[4], blue);
         assert_eq!(out[5], blue);
         assert_eq!(out[6], blue, "island: nearest in space");
-        let far = fill_vertex_colors(&positions, &triangles, &colors, 0.1);
+        let far = fill_vertex_colors(&positions, None, &triangles, &colors, 0.1);
         assert_eq!(far[6], FLAT_COLOR, "nothing within the limit");
+    }
+
+    #[test]
+    fn colour_does_not_turn_a_corner_while_the_surface_offers_another_source() {
+        // A floor strip (z = 0, normal +z) meeting a wall (x = 0, normal +x) along the y axis
+        // through a rounded junction (vertices 2 and 3 face half-way).
+        // The wall and the far end of the floor are coloured; the floor vertices next to the
+        // wall are not, and are nearer the wall's colour along the edges than the floor's.
+        let positions = [
+            [0.0, 0.0, 1.0],
+            [0.0, 1.0, 1.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.2, 0.0, 0.0],
+            [0.2, 1.0, 0.0],
+            [3.0, 0.0, 0.0],
+            [3.0, 1.0, 0.0],
+        ];
+        let up = [0.0, 0.0, 1.0];
+        let wall = [1.0, 0.0, 0.0];
+        let half = [std::f32::consts::FRAC_1_SQRT_2, 0.0, std::f32::consts::FRAC_1_SQRT_2];
+        let normals = [wall, wall, half, half, up, up, up, up];
+        let triangles = [[0, 2, 1], [1, 2, 3], [2, 4, 3], [3, 4, 5], [4, 6, 5], [5, 6, 7]];
+        let (red, white) = ([1.0, 0.0, 0.0], [0.9, 0.9, 0.9]);
+        let colors = [Some(red), Some(red), None, None, None, None, Some(white), Some(white)];
+        let plain = fill_vertex_colors(&positions, None, &triangles, &colors, 5.0);
+        assert_eq!(plain[4], red, "without normals the wall is nearer along the edges");
+        let out = fill_vertex_colors(&positions, Some(&normals), &triangles, &colors, 5.0);
+        for (i, c) in out.iter().enumerate().take(6).skip(4) {
+            assert_eq!(*c, white, "floor vertex {i}");
+        }
     }
 }

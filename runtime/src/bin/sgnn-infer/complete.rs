@@ -82,9 +82,12 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "--raw writes the network's output at its own voxel size: give --voxel-size {}",
             m.voxel_size_m
         );
+        // The last volume is the one meshed (the fine one, or the only one): its colour report.
+        if let Some((_, r)) = fused.last() {
+            color_row = Some(crate::fuse::color_text(&scan, r, rgb));
+        }
         let fine = if k > 1 { fused.pop().map(|(f, _)| f) } else { None };
         let (v, report) = fused.pop().context("fusion returned no volume")?;
-        color_row = Some(crate::fuse::color_text(&scan, &report, rgb));
         // At the model's voxel size the scan's own values are kept where it observed, as at a finer one.
         let fine = fine.or_else(|| (!a.raw).then(|| v.clone()));
         let sizes = if k > 1 { format!("{voxel_size} m and {} m", m.voxel_size_m) } else { format!("{} m", m.voxel_size_m) };
