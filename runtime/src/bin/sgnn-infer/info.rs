@@ -127,6 +127,7 @@ fn bounds(volume: &sgnn_runtime::fusion::TsdfVolume) -> Option<([i32; 3], [i32; 
 fn scan_info(a: InfoArgs) -> anyhow::Result<()> {
     let scan = Scan::open(&a.path, &ScanOptions::default())?;
     let k = &scan.intrinsics;
+    let with_color = scan.frames.iter().filter(|f| f.color_path.is_some()).count();
     if a.json {
         let v = json!({
             "path": scan.root.display().to_string(),
@@ -136,6 +137,14 @@ fn scan_info(a: InfoArgs) -> anyhow::Result<()> {
             "intrinsics": { "width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy },
             "depth_scale": scan.encoding.scale,
             "depth_invalid": scan.encoding.invalid,
+            "color": scan.color.map(|c| {
+                let ck = c.intrinsics;
+                json!({
+                    "frames": with_color,
+                    "intrinsics": { "width": ck.width, "height": ck.height, "fx": ck.fx, "fy": ck.fy, "cx": ck.cx, "cy": ck.cy },
+                    "depth_to_color": c.depth_to_color.to_matrix(),
+                })
+            }),
         });
         println!("{v:#}");
         return Ok(());
@@ -153,6 +162,20 @@ fn scan_info(a: InfoArgs) -> anyhow::Result<()> {
             ),
         ),
     ];
+    rows.push((
+        "colour",
+        match &scan.color {
+            None => "none".into(),
+            Some(c) => {
+                let ck = &c.intrinsics;
+                let t = c.depth_to_color.translation;
+                format!(
+                    "{with_color} frames; {}×{}, fx {} fy {} cx {} cy {}; depth → colour offset ({:.4}, {:.4}, {:.4}) m",
+                    ck.width, ck.height, ck.fx, ck.fy, ck.cx, ck.cy, t.x, t.y, t.z
+                )
+            }
+        },
+    ));
     if let (Some(f), Some(l)) = (scan.frames.first(), scan.frames.last()) {
         rows.push(("first/last", format!("{} … {}", f.name, l.name)));
     }
