@@ -18,7 +18,9 @@ use sgnn_runtime::bundle::{DenseStage, Manifest, Program, Weights};
 use sgnn_runtime::fusion::{FusionParams, fuse_scan};
 use sgnn_runtime::geometry::UpAlignment;
 use sgnn_runtime::mesh::{TriMesh, encode_ply};
-use sgnn_runtime::scan::{DepthEncoding, DepthImage, FrameSelection, Scan, ScanLayout, ScanOptions, read_camera_matrix};
+use sgnn_runtime::scan::{
+    ColorImage, DepthEncoding, DepthImage, FrameSelection, Scan, ScanLayout, ScanOptions, ScanWriter, read_camera_matrix,
+};
 use sgnn_runtime::scene::MeshScene;
 use sgnn_runtime::tsdf::{decode_tsdf, encode_tsdf};
 
@@ -204,7 +206,75 @@ f 1 3 4 2\nf 5 6 8 7\nf 1/1/1 2/2/2 6/3/3 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n"
     let (pose_seed, camera_seed) = (read(sgnn_pose.clone()), read(sgnn_camera.clone()));
     let (tum_depth_seed, tum_truth_seed) = (read(tum_depth.clone()), read(tum_truth.clone()));
     std::fs::write(&k_path, b"525.0 0 319.5\n0 525.0 239.5\n0 0 1\n").expect("k");
+    // An RGB-D scan whose colour camera differs from the depth camera (stated in camera.json).
+    let rgbd = dir.join("scan-rgbd");
+    let k = sgnn_runtime::scene::demo_camera();
+    let color_camera = sgnn_runtime::geometry::ColorCamera {
+        intrinsics: sgnn_runtime::geometry::PinholeIntrinsics { width: 200, height: 150, fx: 180.0, fy: 181.0, cx: 99.0, cy: 75.5 },
+        depth_to_color: sgnn_runtime::geometry::Rigid3 {
+            translation: sgnn_runtime::geometry::Vec3::new(-0.025, 0.0, 0.0),
+            ..sgnn_runtime::geometry::Rigid3::IDENTITY
+        },
+    };
+    let room = sgnn_runtime::scene::demo_room();
+    let mut w = ScanWriter::create_rgbd(&rgbd, ScanLayout::Sgnn, k, Some(color_camera)).expect("rgbd fixture");
+    for pose in sgnn_runtime::scene::demo_trajectory(2) {
+        let color = room.render_color(&color_camera.intrinsics, &pose, 8.0);
+        w.push_rgbd(&room.render_depth(&k, &pose, 8.0), Some(&color), &pose).expect("push");
+    }
+    w.finish().expect("finish");
+    let rgbd_scan = Scan::open(&rgbd, &ScanOptions::default()).expect("rgbd scan");
+    let color_volume =
+        fuse_scan(&rgbd_scan, &FrameSelection::All, params, UpAlignment::NONE, &indicatif::ProgressBar::hidden()).expect("fuse").0;
+    assert!(color_volume.has_color());
+    let rgbd_camera = rgbd.join("camera.json");
+    let camera_rgbd_seed = read(rgbd_camera.clone());
+    let color_png_seed = read(rgbd.join("color/000001.png"));
+    let jpeg_seeds = ["pattern444.jpg", "pattern420.jpg"].map(|n| read(root().join("runtime/tests/golden/color").join(n))).to_vec();
+    let (color_png_path, jpeg_path) = (file("c.png"), file("c.jpg"));
     vec![
+        Target {
+            name: "colour PNG",
+            seeds: vec![color_png_seed],
+            text: false,
+            fixup: Some(crate::support::fix_png_crcs),
+            exec: Box::new(move |b| {
+                write(&color_png_path, b)?;
+                ColorImage::read(&color_png_path).map(|_| ()).map_err(|e| e.to_string())
+            }),
+        },
+        Target {
+            name: "colour JPEG",
+            seeds: jpeg_seeds,
+            text: false,
+            fixup: None,
+            exec: Box::new(move |b| {
+                write(&jpeg_path, b)?;
+                ColorImage::read(&jpeg_path).map(|_| ()).map_err(|e| e.to_string())
+            }),
+        },
+        Target {
+            name: "camera.json (colour)",
+            seeds: vec![camera_rgbd_seed],
+            text: true,
+            fixup: None,
+            exec: Box::new(move |b| {
+                write(&rgbd_camera, b)?;
+                let s = Scan::open(&rgbd, &ScanOptions::default()).map_err(|e| e.to_string())?;
+                if let Some(f) = s.frames.get(1) {
+                    s.load_depth(f).map_err(|e| e.to_string())?;
+                    s.load_color(f).map_err(|e| e.to_string())?;
+                }
+                Ok(())
+            }),
+        },
+        Target {
+            name: ".tsdf with colour",
+            seeds: vec![encode_tsdf(&color_volume, serde_json::json!({ "fuzz": "seed" }))],
+            text: false,
+            fixup: None,
+            exec: Box::new(|b| decode_tsdf(b).map(|_| ())),
+        },
         Target {
             name: "depth PNG",
             seeds: vec![read(scan_file(&sgnn, "depth/000000.png"))],
@@ -420,8 +490,8 @@ fn readers_survive_mutated_inputs() {
     }
     let seconds: f64 = std::env::var("SGNN_FUZZ_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(4.0);
     let mut child = cmd.spawn().expect("spawn the fuzz driver");
-    // A hang is a failure too: 12 targets, generous setup time.
-    let deadline = Instant::now() + Duration::from_secs_f64(12.0 * seconds * 2.0 + 120.0);
+    // A hang is a failure too: 16 targets, generous setup time.
+    let deadline = Instant::now() + Duration::from_secs_f64(16.0 * seconds * 2.0 + 120.0);
     let status = loop {
         if let Some(s) = child.try_wait().expect("wait") {
             break s;
