@@ -44,6 +44,10 @@ voxel=$("$SGNN_INFER" info "$tsdf" --json | python3 -c "import json,sys; d=json.
     done
     node .tools/gltfpack/node_modules/gltfpack/cli.js -i "$out/none${budget_opt:+-b}.glb" -o "$out/gp${budget_opt:+-b}.glb" -cc > /dev/null
     row "gltfpack -cc of the float GLB${budget_opt:+ ($budget_opt)}" "$out/gp${budget_opt:+-b}.glb" "$out/none${budget_opt:+-b}.glb.json"
+    # gltfpack's default is 14 bits over the bounding box, coarser than our 1/64 voxel for a
+    # room-sized mesh; 15 bits is finer. Ours lies between the two in precision.
+    node .tools/gltfpack/node_modules/gltfpack/cli.js -i "$out/none${budget_opt:+-b}.glb" -o "$out/gp15${budget_opt:+-b}.glb" -cc -vp 15 > /dev/null
+    row "gltfpack -cc -vp 15 of the float GLB${budget_opt:+ ($budget_opt)}" "$out/gp15${budget_opt:+-b}.glb" "$out/none${budget_opt:+-b}.glb.json"
   done
 } > scripts/bench_delivery.last.md
 rm -rf "$out"
