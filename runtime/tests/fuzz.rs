@@ -210,7 +210,14 @@ f 1 3 4 2\nf 5 6 8 7\nf 1/1/1 2/2/2 6/3/3 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n"
     let rgbd = dir.join("scan-rgbd");
     let k = sgnn_runtime::scene::demo_camera();
     let color_camera = sgnn_runtime::geometry::ColorCamera {
-        intrinsics: sgnn_runtime::geometry::PinholeIntrinsics { width: 200, height: 150, fx: 180.0, fy: 181.0, cx: 99.0, cy: 75.5 },
+        intrinsics: sgnn_runtime::geometry::PinholeIntrinsics {
+            width: 200,
+            height: 150,
+            fx: 180.0,
+            fy: 181.0,
+            cx: 99.0,
+            cy: 75.5,
+        },
         depth_to_color: sgnn_runtime::geometry::Rigid3 {
             translation: sgnn_runtime::geometry::Vec3::new(-0.025, 0.0, 0.0),
             ..sgnn_runtime::geometry::Rigid3::IDENTITY
@@ -224,13 +231,15 @@ f 1 3 4 2\nf 5 6 8 7\nf 1/1/1 2/2/2 6/3/3 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n"
     }
     w.finish().expect("finish");
     let rgbd_scan = Scan::open(&rgbd, &ScanOptions::default()).expect("rgbd scan");
-    let color_volume =
-        fuse_scan(&rgbd_scan, &FrameSelection::All, params, UpAlignment::NONE, &indicatif::ProgressBar::hidden()).expect("fuse").0;
+    let color_volume = fuse_scan(&rgbd_scan, &FrameSelection::All, params, UpAlignment::NONE, &indicatif::ProgressBar::hidden())
+        .expect("fuse")
+        .0;
     assert!(color_volume.has_color());
     let rgbd_camera = rgbd.join("camera.json");
     let camera_rgbd_seed = read(rgbd_camera.clone());
     let color_png_seed = read(rgbd.join("color/000001.png"));
-    let jpeg_seeds = ["pattern444.jpg", "pattern420.jpg"].map(|n| read(root().join("runtime/tests/golden/color").join(n))).to_vec();
+    let jpeg_seeds =
+        ["pattern444.jpg", "pattern420.jpg"].map(|n| read(root().join("runtime/tests/golden/color").join(n))).to_vec();
     let (color_png_path, jpeg_path) = (file("c.png"), file("c.jpg"));
     vec![
         Target {
