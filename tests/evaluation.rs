@@ -52,6 +52,15 @@ fn distance_metrics_have_the_known_values() {
     assert_eq!(m.voxels, known.len() * 256);
     assert_eq!(m.unobserved, m.entire, "an empty input leaves everything unobserved");
     assert_eq!(m.near_predicted, None, "nothing predicted near a surface");
+    assert_eq!(m.near_input, None, "an empty input has no surface");
+    // With the target as input: "near input" is its near-surface band (|d| ≤ 1: z = 4, 5), where
+    // predicting nothing costs 3 − |d|; the input itself as prediction costs 0 there.
+    let m = distance_metrics(Reference::Scan(&target), &target, &nothing, lo, hi, 3.0);
+    let near: Vec<f64> = (0..12).map(|z| z as f64 - 4.3).filter(|d| d.abs() <= 1.0).collect();
+    let expect = near.iter().map(|d| 3.0 - d.abs()).sum::<f64>() / near.len() as f64;
+    assert!((m.near_input.expect("voxels") - expect).abs() < 1e-5, "{m:?} vs {expect}");
+    let m = distance_metrics(Reference::Scan(&target), &target, &same, lo, hi, 3.0);
+    assert_eq!(m.near_input, Some(0.0));
     // Ground truth: the whole box counts (τ where the GT has no voxel), or only where the target
     // observed — the same voxels as against the scan.
     let all = distance_metrics(Reference::GroundTruth(&target), &empty, &nothing, lo, hi, 3.0);
@@ -368,7 +377,7 @@ fn sgnn_eval_writes_tables_and_renders() {
     };
     let burn = eval(&["--checkpoint".as_ref(), run.as_os_str()], &dir.0.join("eval-burn"));
     let rt = eval(&["-m".as_ref(), exported.as_os_str()], &dir.0.join("eval-runtime"));
-    for region in ["entire", "unobserved", "near_reference", "near_predicted"] {
+    for region in ["entire", "unobserved", "near_reference", "near_predicted", "near_input"] {
         let (a, b) = (&burn["vs_target"]["sgnn"][region], &rt["vs_target"]["sgnn"][region]);
         match (a.as_f64(), b.as_f64()) {
             (Some(x), Some(y)) => assert!((x - y).abs() < 1e-4, "{region}: burn {x} vs runtime {y}"),

@@ -106,6 +106,7 @@ fn mean_distance(v: &[&DistanceMetrics]) -> DistanceMetrics {
         unobserved: mean(v.iter().map(|d| d.unobserved)),
         near_reference: mean(v.iter().map(|d| d.near_reference)),
         near_predicted: mean(v.iter().map(|d| d.near_predicted)),
+        near_input: mean(v.iter().map(|d| d.near_input)),
         voxels: v.iter().map(|d| d.voxels).sum(),
     }
 }

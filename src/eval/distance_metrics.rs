@@ -16,14 +16,19 @@ pub struct DistanceMetrics {
     pub near_reference: Option<f64>,
     /// Voxels within 1 voxel of the predicted surface.
     pub near_predicted: Option<f64>,
+    /// Voxels within 1 voxel of the *input's* surface (its known state "near surface"): how
+    /// closely a method keeps what the scan measured. Output that keeps the scan's own values
+    /// where it observed equals the input here.
+    #[serde(default)]
+    pub near_input: Option<f64>,
     /// Evaluated voxels.
     pub voxels: usize,
 }
 
 #[derive(Default)]
 struct Acc {
-    sum: [f64; 4],
-    n: [usize; 4],
+    sum: [f64; 5],
+    n: [usize; 5],
 }
 
 impl Acc {
@@ -91,8 +96,10 @@ pub fn distance_metrics(
                 let d = predicted(p).map_or(tau, |s| s.abs().min(tau));
                 let e = (d - r).abs() as f64;
                 acc.add(0, e);
-                if input.get(p).known_state() == KnownState::Unobserved {
-                    acc.add(1, e);
+                match input.get(p).known_state() {
+                    KnownState::Unobserved => acc.add(1, e),
+                    KnownState::NearSurface => acc.add(4, e),
+                    KnownState::KnownEmpty => {}
                 }
                 if r <= 1.0 {
                     acc.add(2, e);
@@ -108,6 +115,7 @@ pub fn distance_metrics(
         unobserved: acc.mean(1),
         near_reference: acc.mean(2),
         near_predicted: acc.mean(3),
+        near_input: acc.mean(4),
         voxels: acc.n[0],
     }
 }

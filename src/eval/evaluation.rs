@@ -294,16 +294,17 @@ pub fn summary_table(scenes: &[SceneEval], kind: &str) -> String {
             return String::new();
         }
         let mut t = format!(
-            "ℓ1 against the {title} (voxel units, truncation 3; lower is better)\n\n| method | entire | unobserved | near {near} | near predicted |\n|---|---|---|---|---|\n"
+            "ℓ1 against the {title} (voxel units, truncation 3; lower is better)\n\n| method | entire | unobserved | near {near} | near predicted | near input |\n|---|---|---|---|---|---|\n"
         );
         for m in ms {
             let col = |f: &dyn Fn(&DistanceMetrics) -> Option<f64>| mean(scenes.iter().map(|s| get(s).get(&m).and_then(f)));
             t.push_str(&format!(
-                "| {m} | {} | {} | {} | {} |\n",
+                "| {m} | {} | {} | {} | {} | {} |\n",
                 cell(col(&|d| d.entire)),
                 cell(col(&|d| d.unobserved)),
                 cell(col(&|d| d.near_reference)),
-                cell(col(&|d| d.near_predicted))
+                cell(col(&|d| d.near_predicted)),
+                cell(col(&|d| d.near_input))
             ));
         }
         t.push('\n');

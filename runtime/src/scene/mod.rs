@@ -9,7 +9,7 @@ mod room_generator;
 mod sensor_model;
 mod trajectory;
 
-pub use analytic_scene::{AnalyticScene, Shape};
+pub use analytic_scene::{AnalyticScene, DEFAULT_ALBEDO, Shape};
 pub use demo_scene::{demo_camera, demo_room, demo_trajectory};
 pub use ground_truth::GroundTruthError;
 pub use mesh_scene::{MeshScene, MeshSceneError};
