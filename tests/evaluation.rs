@@ -55,12 +55,12 @@ fn distance_metrics_have_the_known_values() {
     assert_eq!(m.near_input, None, "an empty input has no surface");
     // With the target as input: "near input" is its near-surface band (|d| ≤ 1: z = 4, 5), where
     // predicting nothing costs 3 − |d|; the input itself as prediction costs 0 there.
-    let m = distance_metrics(Reference::Scan(&target), &target, &nothing, lo, hi, 3.0);
+    let with_input = distance_metrics(Reference::Scan(&target), &target, &nothing, lo, hi, 3.0);
     let near: Vec<f64> = (0..12).map(|z| z as f64 - 4.3).filter(|d| d.abs() <= 1.0).collect();
-    let expect = near.iter().map(|d| 3.0 - d.abs()).sum::<f64>() / near.len() as f64;
-    assert!((m.near_input.expect("voxels") - expect).abs() < 1e-5, "{m:?} vs {expect}");
-    let m = distance_metrics(Reference::Scan(&target), &target, &same, lo, hi, 3.0);
-    assert_eq!(m.near_input, Some(0.0));
+    let expect_near = near.iter().map(|d| 3.0 - d.abs()).sum::<f64>() / near.len() as f64;
+    assert!((with_input.near_input.expect("voxels") - expect_near).abs() < 1e-5, "{with_input:?} vs {expect_near}");
+    let itself = distance_metrics(Reference::Scan(&target), &target, &same, lo, hi, 3.0);
+    assert_eq!(itself.near_input, Some(0.0));
     // Ground truth: the whole box counts (τ where the GT has no voxel), or only where the target
     // observed — the same voxels as against the scan.
     let all = distance_metrics(Reference::GroundTruth(&target), &empty, &nothing, lo, hi, 3.0);
