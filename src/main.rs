@@ -599,7 +599,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             anyhow::ensure!(frames > 0, "--frames must be at least 1");
             anyhow::ensure!(density.is_finite() && density >= 0.0, "--density must be a non-negative number");
             let _: FrameSelection = input_frames.parse()?;
-            let fusion = FusionParams { voxel_size, ..FusionParams::default() };
+            // Training pairs need no colour.
+            let fusion = FusionParams { voxel_size, color: false, ..FusionParams::default() };
             fusion.validate()?;
             let options = sgnn::data::GenerateOptions {
                 scenes,
@@ -625,7 +626,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Data(DataCommand::Mesh { mesh, output, frames, seed, input_frames, voxel_size, y_up }) => {
             anyhow::ensure!(frames > 0, "--frames must be at least 1");
             let _: FrameSelection = input_frames.parse()?;
-            let fusion = FusionParams { voxel_size, ..FusionParams::default() };
+            // Training pairs need no colour.
+            let fusion = FusionParams { voxel_size, color: false, ..FusionParams::default() };
             fusion.validate()?;
             let options = sgnn::data::MeshScanOptions { frames, seed, input_frames, fusion, y_up, ..Default::default() };
             let bar = indicatif::ProgressBar::new(0);
@@ -646,7 +648,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Data(DataCommand::Real { scan, output, input_frames, voxel_size, trunc, gravity }) => {
-            let fusion = FusionParams { voxel_size, truncation_voxels: trunc, ..FusionParams::default() };
+            // Training pairs need no colour.
+            let fusion = FusionParams { voxel_size, truncation_voxels: trunc, color: false, ..FusionParams::default() };
             fusion.validate()?;
             let alignment = match gravity {
                 Some(p) => read_gravity(&p)?,

@@ -34,8 +34,11 @@ pub struct FusionParams {
     #[serde(default = "default_true")]
     pub point_to_plane: bool,
     /// Fuse the colour frames of scans that have them (a running average of linear RGB per
-    /// voxel within the truncation band, with the distance's weights). Default on.
-    #[serde(default = "default_true")]
+    /// voxel within the truncation band, with the distance's weights). Default on. A choice of
+    /// the run, not a property of the volume (a `.tsdf` header says whether it holds colour), so
+    /// it is not serialised: provenance and datasets written before colour existed keep their
+    /// exact bytes (training-data fingerprints count file sizes).
+    #[serde(skip_serializing, default = "default_true")]
     pub color: bool,
 }
 

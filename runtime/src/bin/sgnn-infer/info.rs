@@ -103,6 +103,21 @@ pub fn run(a: InfoArgs) -> anyhow::Result<()> {
         ),
         ("grid to world", format!("{:?} {:?} {:?} {:?}", m[0], m[1], m[2], m[3])),
         ("free blocks", header.free_blocks.to_string()),
+        (
+            "colour",
+            if header.color {
+                let coloured = file
+                    .volume
+                    .blocks()
+                    .iter()
+                    .filter_map(|b| b.color.as_deref())
+                    .map(|c| c.weight.iter().filter(|&&w| w > 0.0).count())
+                    .sum::<usize>();
+                format!("linear RGB at {coloured} voxels")
+            } else {
+                "none".into()
+            },
+        ),
     ];
     head.extend(rows);
     if let Some((lo, hi)) = bounds(&file.volume) {
