@@ -510,10 +510,15 @@ impl Integrator {
         let ctx =
             FrameContext { frame, color, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
         self.volume.blocks_mut().par_iter_mut().filter(|b| b.stamp == stamp || b.carve_stamp == stamp).for_each(|block| {
-            if block.stamp == stamp {
-                ctx.integrate_band(block);
+            let mut carve = block.carve_stamp == stamp && !block.all_free();
+            if carve && ctx.block_entirely_free(block) {
+                block.free = [u64::MAX; 8];
+                carve = false;
             }
-            if block.carve_stamp == stamp && !block.all_free() {
+            // Blocks in both sets are updated in one pass (one projection per voxel).
+            if block.stamp == stamp {
+                ctx.integrate_band(block, carve);
+            } else if carve {
                 ctx.carve(block);
             }
         });
@@ -732,13 +737,18 @@ impl FrameContext<'_> {
     }
 
     /// Running weighted average of the truncated projective distance, for voxels with sdf ≥ −τ;
-    /// of the colour too, for voxels strictly inside the band (|sdf| < τ) whose pixel has one.
-    fn integrate_band(&self, block: &mut Block) {
+    /// of the colour too, for voxels strictly inside the band (|sdf| < τ) whose pixel has one;
+    /// and, if `carve`, the free-space marks of [`FrameContext::carve`] in the same pass.
+    fn integrate_band(&self, block: &mut Block, carve: bool) {
         let mut band = block.band.take().unwrap_or_default();
         let mut colors = self.color.map(|_| block.color.take().unwrap_or_default());
         let mut updated = false;
+        let mut free = block.free;
         self.for_each_voxel(block, |i, p| {
             let Some(px) = self.frame.pixel_at(p) else { return };
+            if carve && p[2] >= self.depth_min && self.frame.depth[px] - p[2] > self.tau_m {
+                free[i >> 6] |= 1 << (i & 63);
+            }
             let dz = self.frame.depth[px] - p[2];
             if dz < -self.tau_m {
                 return;
@@ -760,6 +770,7 @@ impl FrameContext<'_> {
                 }
             }
         });
+        block.free = free;
         if let Some(c) = colors
             && c.weight.iter().any(|&w| w > 0.0)
         {
@@ -772,12 +783,9 @@ impl FrameContext<'_> {
         }
     }
 
-    /// Marks voxels seen as free space farther than τ in front of the measured surface.
+    /// Marks voxels seen as free space farther than τ in front of the measured surface (the
+    /// caller has tested [`FrameContext::block_entirely_free`]).
     fn carve(&self, block: &mut Block) {
-        if self.block_entirely_free(block) {
-            block.free = [u64::MAX; 8];
-            return;
-        }
         let mut free = block.free;
         self.for_each_voxel(block, |i, p| {
             if p[2] < self.depth_min {
