@@ -318,3 +318,53 @@ fn the_cli_fuses_colour_by_default_and_says_so() {
     fails(&run_infer(&["mesh", s(&plain), "-o", s(&dir.path("plain.glb")), "--color", "rgb"]), &["no colour", "--color height"]);
     assert!(!dir.path("plain.glb").exists());
 }
+
+/// The float `_NAME` attribute and the COLOR_0 of an uncompressed GLB's primitive.
+fn glb_colors_and_scalar(path: &std::path::Path, name: &str) -> (Vec<[u8; 4]>, Vec<f32>) {
+    let glb = gltf::Gltf::from_slice(&std::fs::read(path).expect("read")).expect("parse");
+    let blob = glb.blob.clone().expect("binary chunk");
+    let prim = glb.document.meshes().next().expect("mesh").primitives().next().expect("primitive");
+    let colors: Vec<[u8; 4]> = prim.reader(|_| Some(&blob[..])).read_colors(0).expect("COLOR_0").into_rgba_u8().collect();
+    let accessor =
+        prim.attributes().find(|(s, _)| s.to_string() == format!("_{name}")).map(|(_, a)| a).unwrap_or_else(|| panic!("_{name}"));
+    let view = accessor.view().expect("buffer view");
+    let start = view.offset() + accessor.offset();
+    let values =
+        blob[start..start + 4 * accessor.count()].chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+    (colors, values)
+}
+
+#[test]
+fn flat_completed_colour_marks_exactly_the_completed_vertices() {
+    let dir = Scratch::new("color-flat");
+    let (scan, glb) = (dir.path("scan"), dir.path("done.glb"));
+    ok(&run_infer(&["demo", "-o", s(&dir.path("demo.glb")), "--frames", "16", "--scan-dir", s(&scan)]));
+    let model = root().join("models/default");
+    ok(&run_infer(&[
+        "complete",
+        s(&scan),
+        "-m",
+        s(&model),
+        "-o",
+        s(&glb),
+        "--attributes",
+        "--completed-color",
+        "flat",
+        "--voxel-size",
+        "0.04",
+    ]));
+    assert_valid_gltf(&glb);
+    let (colors, observed) = glb_colors_and_scalar(&glb, "OBSERVED");
+    assert_eq!(colors.len(), observed.len());
+    let flat = sgnn_runtime::mesh::to_rgba8(sgnn_runtime::mesh::FLAT_COLOR);
+    let completed = observed.iter().filter(|&&o| o < 1.0).count();
+    assert!(completed > 100, "{completed} completed vertices");
+    for (c, o) in colors.iter().zip(&observed) {
+        if *o < 1.0 {
+            assert_eq!(*c, flat);
+        }
+    }
+    // Observed vertices keep the scan's colours: the demo room's walls, not the flat grey.
+    let observed_flat = colors.iter().zip(&observed).filter(|(c, o)| **o >= 1.0 && **c == flat).count();
+    assert!(observed_flat * 100 < observed.len(), "{observed_flat} observed vertices are flat grey");
+}

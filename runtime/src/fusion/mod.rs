@@ -5,6 +5,7 @@ mod block_traversal;
 mod fuse_scan;
 mod integrator;
 mod known_state;
+mod plane_factors;
 mod tsdf_volume;
 mod voxel_grid;
 

@@ -1,6 +1,7 @@
 //! RGB-D scan readers: depth images, poses, intrinsics, four folder layouts, frame subsets, and
 //! the up direction estimated from the cameras and the floor.
 
+mod color_frames;
 mod color_image;
 mod depth_image;
 mod frame_selection;

@@ -19,8 +19,8 @@ pub const GENERATOR: &str = concat!("sgnn-infer ", env!("CARGO_PKG_VERSION"));
 pub fn extract(volume: &TsdfVolume, color: Option<ColorArg>) -> anyhow::Result<TriMesh> {
     if color == Some(ColorArg::Rgb) && !volume.has_color() {
         anyhow::bail!(
-            "--color rgb: the volume has no colour (the scan has no colour frames, or it was fused with --no-color); \
-             use --color height or none"
+            "--color rgb: the volume has no colour (the scan has no colour frames, it was fused with --no-color, or \
+             --raw writes the network's own output, which has none); use --color height or none"
         );
     }
     let mut mesh = marching_cubes(volume).context("marching cubes failed")?;
