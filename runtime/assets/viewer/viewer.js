@@ -1,6 +1,7 @@
 // The sgnn-infer mesh viewer: one GLB (embedded by `sgnn-infer view` as base64 in GLB_BASE64),
 // drawn with three.js, orbit controls, and colourings from the mesh's own attributes:
-// `surface` (COLOR_0 if present, else a neutral grey), `observed` (the _OBSERVED attribute:
+// `surface` (COLOR_0 if present — the scan's colour, and the radio button then reads
+// "colour" — else a neutral grey), `observed` (the _OBSERVED attribute:
 // blue where the scan observed, orange where the model completed) and `confidence` (the
 // _CONFIDENCE attribute on a dark-to-yellow ramp). The page reports what it loaded in #status
 // and in document.body.dataset.viewer (JSON), for people and for tests (`chromium --dump-dom`).
@@ -90,6 +91,11 @@ try {
           m.geometry.setAttribute('color', new THREE.BufferAttribute(colours(g, mode), 3));
         }
       };
+      // The first colouring shows the mesh's own COLOR_0: the scan's colour, if it has one.
+      if (meshes.some((m) => m.userData.ownColour)) {
+        const label = document.querySelector('input[name=colour][value=surface] + span');
+        if (label) label.textContent = ' colour';
+      }
       const modes = Object.keys(has).filter((k) => has[k]);
       const wanted = new URLSearchParams(location.hash.slice(1)).get('colour');
       let mode = modes.includes(wanted) ? wanted : 'surface';
