@@ -81,6 +81,11 @@ ensure_venv() {  # venv_dir version
   [[ -x $1/bin/python ]] || python3 -m venv "$1"
   "$1/bin/pip" install -q --upgrade pip
   "$1/bin/pip" install -q "open3d==$2"
+  # Open3D's wheel links libusb-1.0, which a minimal Debian lacks.
+  if ! has_open3d "$1" "$2" && ! ldconfig -p | grep -q libusb-1.0 && is_root && command -v apt-get >/dev/null; then
+    log "installing libusb-1.0-0 (Debian apt) for Open3D"
+    apt-get install -y -q libusb-1.0-0 >/dev/null
+  fi
   has_open3d "$1" "$2" || { log "open3d $2 does not import from $1"; "$1/bin/python" -c "import open3d"; exit 1; }
 }
 
