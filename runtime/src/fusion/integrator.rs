@@ -221,11 +221,6 @@ impl PreparedFrame {
         self.color = Some(color);
     }
 
-    /// True if the frame carries colour.
-    pub fn has_color(&self) -> bool {
-        self.color.is_some()
-    }
-
     /// The pixel that camera point `p` projects to, if it has a valid depth.
     #[inline]
     fn pixel_at(&self, p: [f32; 3]) -> Option<usize> {
@@ -682,7 +677,8 @@ impl FrameContext<'_> {
     /// and, if `carve`, the free-space marks of [`FrameContext::carve`] in the same pass.
     fn integrate_band(&self, block: &mut Block, carve: bool) {
         let mut band = block.band.take().unwrap_or_default();
-        let mut colors = self.color.map(|_| block.color.take().unwrap_or_default());
+        // Allocated on the first colour a block receives.
+        let mut colors = block.color.take();
         let mut updated = false;
         let mut free = block.free;
         self.for_each_voxel(block, |i, p| {
@@ -704,19 +700,15 @@ impl FrameContext<'_> {
             band.sdf[i] = (band.sdf[i] * w + tsdf * w_obs) / (w + w_obs);
             band.weight[i] = w + w_obs;
             updated = true;
-            if let (Some(out), Some(pixels)) = (colors.as_deref_mut(), self.color) {
+            if let Some(pixels) = self.color {
                 let c = pixels[px];
                 if raw.abs() < self.trunc && !c[0].is_nan() {
-                    out.update(i, c, w_obs);
+                    colors.get_or_insert_with(Default::default).update(i, c, w_obs);
                 }
             }
         });
         block.free = free;
-        if let Some(c) = colors
-            && c.weight.iter().any(|&w| w > 0.0)
-        {
-            block.color = Some(c);
-        }
+        block.color = colors;
         // A block allocated by the conservative tile test that no voxel of which was updated
         // (and never was) holds no distances: keep it free-space only.
         if updated || band.weight.iter().any(|&w| w > 0.0) {

@@ -34,9 +34,9 @@ pub fn extract(volume: &TsdfVolume, color: Option<ColorArg>) -> anyhow::Result<T
 
 /// Gives every completed vertex (`_OBSERVED` < 1) the flat colour, if the mesh has colours.
 pub fn flatten_completed_colors(mesh: &mut TriMesh) {
-    let Some(observed) = mesh.scalars.iter().find(|(n, _)| n == "OBSERVED").map(|(_, v)| v.clone()) else { return };
+    let Some((_, observed)) = mesh.scalars.iter().find(|(n, _)| n == "OBSERVED") else { return };
     if let Some(colors) = mesh.colors.as_mut() {
-        for (c, o) in colors.iter_mut().zip(observed) {
+        for (c, &o) in colors.iter_mut().zip(observed) {
             if o < 1.0 {
                 *c = sgnn_runtime::mesh::to_rgba8(sgnn_runtime::mesh::FLAT_COLOR);
             }
