@@ -2,7 +2,7 @@
 //! `complete` end to end at a finer voxel size than the model's.
 
 use sgnn_runtime::bundle::{blend_completion, voxel_ratio};
-use sgnn_runtime::fusion::{TsdfVolume, VoxelGrid, split_voxel};
+use sgnn_runtime::fusion::{TsdfVolume, VoxelGrid, VoxelValue, split_voxel};
 use sgnn_runtime::geometry::UpAlignment;
 use sgnn_runtime::mesh::{TriMesh, marching_cubes};
 use sgnn_runtime::tsdf::read_tsdf;
@@ -63,7 +63,9 @@ fn a_floor_with_a_hole_blends_into_one_surface() {
     // bias), so the seam has to join two slightly different surfaces.
     let completion = floor_scan(2.0 * FINE, N / 2, FLOOR + 0.2 * FINE, |_, _| false);
     let scan_only = marching_cubes(&fine).expect("mesh");
-    let stats = blend_completion(&mut fine, &completion).expect("blend");
+    // The network's input: the same scan (with its hole) at the completion's voxel size.
+    let coarse_scan = floor_scan(2.0 * FINE, N / 2, FLOOR, |x, y| in_hole(2 * x, 2 * y));
+    let stats = blend_completion(&mut fine, &completion, &coarse_scan).expect("blend");
     assert_eq!(stats.factor, 2);
     let mesh = marching_cubes(&fine).expect("mesh");
 
@@ -116,7 +118,7 @@ fn a_floor_with_a_hole_blends_into_one_surface() {
         for y in 0..=N {
             for z in -4..=12 {
                 let v = [x, y, z];
-                if scan.get(v) != sgnn_runtime::fusion::VoxelValue::Unobserved {
+                if scan.get(v) != VoxelValue::Unobserved {
                     assert_eq!(fine.get(v), scan.get(v), "observed voxel {v:?} changed");
                     assert!(stats.from_scan(&fine, v) && !stats.is_completed(v));
                 } else if !in_hole(x, y) && stats.is_completed(v) {
@@ -136,8 +138,64 @@ fn a_floor_with_a_hole_blends_into_one_surface() {
 
     // Grids that do not fit are refused.
     let mut odd = floor_scan(0.03, 8, FLOOR, |_, _| false);
-    let e = blend_completion(&mut odd, &completion).expect_err("0.04 is not a multiple of 0.03");
+    let e = blend_completion(&mut odd, &completion, &coarse_scan).expect_err("0.04 is not a multiple of 0.03");
     assert!(e.to_string().contains("multiple"), "{e}");
+    let e = blend_completion(&mut fine.clone(), &completion, &fine).expect_err("the input at the wrong voxel size");
+    assert!(e.to_string().contains("network's input"), "{e}");
+}
+
+/// The floor scan without its carved free space (what `complete` fuses at the fine size).
+fn without_free(v: &TsdfVolume) -> TsdfVolume {
+    let mut out = TsdfVolume::new(*v.grid(), v.truncation());
+    for p in v.observed_voxels() {
+        if let VoxelValue::Fused { sdf, weight } = v.get(p) {
+            out.set_fused(p, sdf, weight).expect("in range");
+        }
+    }
+    out
+}
+
+#[test]
+fn an_uncarved_fine_scan_takes_its_free_space_from_the_network_input() {
+    let in_hole = |x: i32, y: i32| (HOLE.0..HOLE.1).contains(&x) && (HOLE.0..HOLE.1).contains(&y);
+    let carved = floor_scan(FINE, N, FLOOR, in_hole);
+    let coarse_scan = floor_scan(2.0 * FINE, N / 2, FLOOR, |x, y| in_hole(2 * x, 2 * y));
+    // A completion that also puts a false surface into the space above the floor the scan saw
+    // empty (a slab at z = 8 fine voxels, everywhere but over the hole and two coarse voxels
+    // around it): it must not reach the output.
+    let mut completion = floor_scan(2.0 * FINE, N / 2, FLOOR + 0.2 * FINE, |_, _| false);
+    let near_hole = |c: i32| (HOLE.0 / 2 - 2..HOLE.1 / 2 + 2).contains(&c);
+    for x in 0..=N / 2 {
+        for y in 0..=N / 2 {
+            if near_hole(x) && near_hole(y) {
+                continue;
+            }
+            for z in 3..=5 {
+                completion.set_fused([x, y, z], (z - 4) as f32, 1.0).expect("in range");
+            }
+        }
+    }
+    let (mut a, mut b) = (carved.clone(), without_free(&carved));
+    let sa = blend_completion(&mut a, &completion, &coarse_scan).expect("blend");
+    let sb = blend_completion(&mut b, &completion, &coarse_scan).expect("blend");
+    assert!(sb.free_from_scan > 0 && sb.free_from_scan > sa.free_from_scan, "{} vs {}", sb.free_from_scan, sa.free_from_scan);
+    // The same surface either way: the slab is refused where the scan saw empty space, the
+    // hole is filled, and every fused distance is the scan's.
+    let (ma, mb) = (marching_cubes(&a).expect("mesh"), marching_cubes(&b).expect("mesh"));
+    let truth = f64::from(N as f32 * FINE).powi(2);
+    for (name, m) in [("carved", &ma), ("uncarved", &mb)] {
+        assert!((m.area() - truth).abs() < 0.01 * truth, "{name}: area {} vs {truth} (no slab above the floor)", m.area());
+        assert!(m.positions.iter().all(|p| p[2] < 0.06), "{name}: a vertex above the floor band");
+    }
+    for p in carved.observed_voxels() {
+        if let v @ VoxelValue::Fused { .. } = carved.get(p) {
+            assert_eq!(b.get(p), v, "fused voxel {p:?}");
+            assert!(!sb.is_completed(p));
+        }
+    }
+    // Inside the hole nothing was seen, so nothing is marked free there.
+    let centre = [(HOLE.0 + HOLE.1) / 2, (HOLE.0 + HOLE.1) / 2, 1];
+    assert!(sb.is_completed(centre));
 }
 
 #[test]
@@ -187,8 +245,10 @@ fn complete_meshes_the_scan_at_its_own_voxel_size_where_it_observed() {
         glbs.push(std::fs::read(&out).expect("glb"));
     }
     assert_eq!(glbs[0], glbs[1], "the blended GLB must not depend on the thread count");
-    // Wherever the plain 5 cm fusion observed, the output holds exactly its values; the
-    // completion only adds voxels.
+    // Wherever the plain 5 cm fusion fused a distance, the output holds exactly its value; the
+    // completion only adds voxels. The fine volume is not carved (its free space comes from the
+    // model-size fusion), so of the plain fusion's carved free space the output keeps what lies
+    // near the completion, and puts no surface into it.
     let fused = scratch.path("fused.tsdf");
     let o = run_infer(&["fuse", scan.to_str().unwrap(), "--voxel-size", "0.05", "-o", fused.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -196,9 +256,26 @@ fn complete_meshes_the_scan_at_its_own_voxel_size_where_it_observed() {
         (read_tsdf(&fused).expect("fused").volume, read_tsdf(&scratch.path("b1.tsdf")).expect("blended").volume);
     let observed = plain.observed_voxels();
     assert!(!observed.is_empty());
+    let (mut free, mut kept_free, mut surface_in_free) = (0, 0, 0);
     for v in &observed {
-        assert_eq!(blended.get(*v), plain.get(*v), "voxel {v:?}");
+        match plain.get(*v) {
+            f @ VoxelValue::Fused { .. } => assert_eq!(blended.get(*v), f, "voxel {v:?}"),
+            VoxelValue::Free => {
+                free += 1;
+                match blended.get(*v) {
+                    VoxelValue::Free => kept_free += 1,
+                    VoxelValue::Fused { sdf, .. } if sdf <= 1.0 => surface_in_free += 1,
+                    _ => {}
+                }
+            }
+            VoxelValue::Unobserved => unreachable!("observed"),
+        }
     }
+    // Carving is projective (along the rays), the model-size volume's distances are
+    // point-to-plane, so a few fine voxels carved on grazing rays lie within the coarse band and
+    // may be completed (2.1 % here; 19 % with no free space taken from the coarse volume).
+    assert!(free > 0 && kept_free * 2 > free, "{kept_free} of {free} free voxels kept free");
+    assert!(surface_in_free * 100 <= 3 * free, "{surface_in_free} of {free} free voxels completed with a surface");
     assert!(blended.stats().fused_voxels > plain.stats().fused_voxels, "the completion adds voxels");
     // A voxel size the model's is not a multiple of: refused before anything is written.
     let bad = scratch.path("bad.glb");

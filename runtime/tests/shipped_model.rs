@@ -143,7 +143,7 @@ fn the_shipped_model_completes_the_demo_room() {
     let rule = CompletionRule::parse("gap:4").expect("rule").expect("a rule");
     let (kept_volume, stats) = rule.apply(&done.volume, &input, &bundle.budget).expect("rule");
     let mut written = input.clone();
-    blend_completion(&mut written, &kept_volume).expect("blend");
+    blend_completion(&mut written, &kept_volume, &input).expect("blend");
     let (out_raw, out_kept) = (outside_share(&done.volume), outside_share(&written));
     let cov_kept = floor_coverage(&written);
     println!(

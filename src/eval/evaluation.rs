@@ -237,7 +237,7 @@ pub fn evaluate_scene(
     // What `sgnn-infer complete` writes when the scan is at the model's voxel size or finer: the
     // scan's own values wherever it observed, the network's only where it did not.
     let mut blended = scene.input.clone();
-    blend_completion(&mut blended, &pred).map_err(|e| scene.err(e.to_string()))?;
+    blend_completion(&mut blended, &pred, &scene.input).map_err(|e| scene.err(e.to_string()))?;
     let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
     scene.score("blended", &blended, Some(&mb), tau, &mut out);
     for rule in rules {
@@ -245,7 +245,7 @@ pub fn evaluate_scene(
         let mk = marching_cubes(&kept).map_err(|e| scene.err(e.to_string()))?;
         scene.score(&format!("sgnn-{rule}"), &kept, Some(&mk), tau, &mut out);
         let mut blended = scene.input.clone();
-        blend_completion(&mut blended, &kept).map_err(|e| scene.err(e.to_string()))?;
+        blend_completion(&mut blended, &kept, &scene.input).map_err(|e| scene.err(e.to_string()))?;
         let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
         scene.score(&format!("blended-{rule}"), &blended, Some(&mb), tau, &mut out);
     }

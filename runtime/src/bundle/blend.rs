@@ -17,6 +17,7 @@
 //! than half of the weight required, so nothing is extrapolated past the completion), converted
 //! from coarse to fine voxel units (× `k`) and clamped to the fine truncation.
 
+use rayon::prelude::*;
 use rustc_hash::{FxHashMap, FxHashSet};
 
 use crate::fusion::{BLOCK_SIZE, BLOCK_VOXELS, TsdfVolume, VoxelValue, split_voxel, voxel_of};
@@ -41,6 +42,9 @@ pub struct BlendStats {
     pub completed_voxels: usize,
     /// Fine blocks visited for the completion.
     pub blocks_visited: usize,
+    /// Fine voxels marked free because the network's input saw their coarse voxels free (and
+    /// the fine volume had no value there).
+    pub free_from_scan: usize,
     /// Per fine block, the bits of the voxels filled from the completion (bit `i` of word
     /// `i / 64` for voxel `i`, as [`crate::fusion::Block::free`]).
     pub completed: FxHashMap<[i32; 3], [u64; 8]>,
@@ -60,6 +64,9 @@ impl BlendStats {
     }
 }
 
+/// Fine blocks planned in parallel at a time (bounds the memory of the plan).
+const BLEND_BATCH: usize = 1024;
+
 /// The integer ratio `coarse / fine` of two voxel sizes, if it is one (within 0.1 %).
 pub fn voxel_ratio(coarse: f32, fine: f32) -> Option<usize> {
     if !(coarse > 0.0 && fine > 0.0) {
@@ -68,6 +75,23 @@ pub fn voxel_ratio(coarse: f32, fine: f32) -> Option<usize> {
     let r = coarse / fine;
     let k = r.round();
     ((r - k).abs() <= 1e-3 * r && k >= 1.0).then_some(k as usize)
+}
+
+/// True if the network's input `scan` saw fine voxel `j` as free space beyond the fine
+/// truncation band: every coarse voxel of its trilinear stencil (those with a positive weight)
+/// is carved free or fused at least `min_sdf` coarse voxels in front of a surface.
+fn seen_free(scan: &TsdfVolume, j: [i32; 3], k: i32, min_sdf: f32) -> bool {
+    let base = j.map(|c| c.div_euclid(k));
+    let odd = j.map(|c| c.rem_euclid(k) != 0);
+    (0..8).all(|o| {
+        let d = [o & 1, (o >> 1) & 1, o >> 2];
+        (0..3).any(|a| d[a] == 1 && !odd[a])
+            || match scan.get([base[0] + d[0], base[1] + d[1], base[2] + d[2]]) {
+                VoxelValue::Free => true,
+                VoxelValue::Fused { sdf, .. } => sdf >= min_sdf,
+                VoxelValue::Unobserved => false,
+            }
+    })
 }
 
 /// The completed distance at fine voxel `j`, fine voxel units, clamped to `±tau_fine`.
@@ -96,10 +120,25 @@ fn resample(completion: &TsdfVolume, j: [i32; 3], k: i32, tau_fine: f32) -> Opti
 /// values, distances and free space, are kept unchanged). Memory grows with the completion's
 /// surface: only fine blocks under completed voxels are visited, and the record of what was
 /// filled is one bit per voxel of those blocks.
-pub fn blend_completion(fine: &mut TsdfVolume, completion: &TsdfVolume) -> Result<BlendStats, BlendError> {
+///
+/// `scan` is the network's input: the same frames fused at the completion's voxel size. The
+/// free space it saw is the scan's too: a fine voxel whose whole trilinear stencil of coarse
+/// voxels `scan` saw as free (carved, or fused in front of a surface beyond the fine band) is
+/// marked free in `fine` and never completed. So the fine fusion
+/// need not carve free space itself (`sgnn-infer complete` fuses it without carving, which
+/// saves a third of its time); a fine volume that was carved keeps its own free space as well.
+/// At equal voxel sizes `scan` may be `fine`'s own source (a no-op then).
+pub fn blend_completion(fine: &mut TsdfVolume, completion: &TsdfVolume, scan: &TsdfVolume) -> Result<BlendStats, BlendError> {
     let (gf, gc) = (fine.grid(), completion.grid());
-    if gf.alignment != gc.alignment {
+    if gf.alignment != gc.alignment || scan.grid().alignment != gc.alignment {
         return Err(BlendError::Grids("the scan and the completion were fused with different up alignments".into()));
+    }
+    if voxel_ratio(gc.voxel_size, scan.grid().voxel_size) != Some(1) {
+        return Err(BlendError::Grids(format!(
+            "the network's input has {} m voxels, the completion {} m",
+            scan.grid().voxel_size,
+            gc.voxel_size
+        )));
     }
     let k = voxel_ratio(gc.voxel_size, gf.voxel_size).ok_or_else(|| {
         BlendError::Grids(format!(
@@ -109,6 +148,10 @@ pub fn blend_completion(fine: &mut TsdfVolume, completion: &TsdfVolume) -> Resul
     })?;
     let ki = k as i32;
     let tau = fine.truncation();
+    // A fine voxel is free if it lies beyond the fine band: every coarse voxel of its stencil at
+    // least the fine truncation (in coarse voxels) in front of the surface, so that the
+    // interpolated distance is too (as fine carving would have found).
+    let min_sdf = (tau / k as f32).min(scan.truncation());
     // Fine blocks that hold a fine voxel whose trilinear stencil touches a completion voxel.
     let mut targets: FxHashSet<[i32; 3]> = FxHashSet::default();
     for b in completion.blocks() {
@@ -129,29 +172,47 @@ pub fn blend_completion(fine: &mut TsdfVolume, completion: &TsdfVolume) -> Resul
     let mut order: Vec<[i32; 3]> = targets.into_iter().collect();
     order.sort_unstable_by_key(|c| [c[2], c[1], c[0]]);
     let mut stats = BlendStats { factor: k, blocks_visited: order.len(), ..BlendStats::default() };
-    for b in order {
-        let mut filled = Vec::new();
-        {
-            let block = fine.block(b);
-            for i in 0..BLOCK_VOXELS {
-                if block.is_some_and(|bl| bl.sample(i).is_some() || bl.is_free(i)) {
-                    continue;
-                }
-                if let Some(sdf) = resample(completion, voxel_of(b, i), ki, tau) {
-                    filled.push((i, sdf));
-                }
+    // Blocks are read in parallel, a batch at a time, and written in order (the result does not
+    // depend on the thread count).
+    // A block's plan reads only that block of `fine`, so planning a batch before writing the
+    // previous one's plans gives the same result as going block by block.
+    let plan_block = |fine: &TsdfVolume, b: [i32; 3]| {
+        let (mut filled, mut free) = (Vec::new(), [0u64; 8]);
+        let block = fine.block(b);
+        for i in 0..BLOCK_VOXELS {
+            if block.is_some_and(|bl| bl.sample(i).is_some() || bl.is_free(i)) {
+                continue;
+            }
+            let j = voxel_of(b, i);
+            if seen_free(scan, j, ki, min_sdf) {
+                free[i >> 6] |= 1 << (i & 63);
+            } else if let Some(sdf) = resample(completion, j, ki, tau) {
+                filled.push((i, sdf));
             }
         }
-        if filled.is_empty() {
-            continue;
+        (b, free, filled)
+    };
+    let mut planned = Vec::new();
+    for batch in order.chunks(BLEND_BATCH) {
+        planned.clear();
+        let read = &*fine;
+        batch.par_iter().map(|&b| plan_block(read, b)).collect_into_vec(&mut planned);
+        for (b, free, filled) in planned.drain(..) {
+            if free.iter().any(|&w| w != 0) {
+                fine.set_free_mask(b, free)?;
+                stats.free_from_scan += free.iter().map(|w| w.count_ones() as usize).sum::<usize>();
+            }
+            if filled.is_empty() {
+                continue;
+            }
+            let mut mask = [0u64; 8];
+            for &(i, sdf) in &filled {
+                fine.set_fused(voxel_of(b, i), sdf, 1.0)?;
+                mask[i >> 6] |= 1 << (i & 63);
+            }
+            stats.completed_voxels += filled.len();
+            stats.completed.insert(b, mask);
         }
-        let mut mask = [0u64; 8];
-        for &(i, sdf) in &filled {
-            fine.set_fused(voxel_of(b, i), sdf, 1.0)?;
-            mask[i >> 6] |= 1 << (i & 63);
-        }
-        stats.completed_voxels += filled.len();
-        stats.completed.insert(b, mask);
     }
     Ok(stats)
 }

@@ -72,7 +72,9 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         up_choice = Some(choice);
         let mut all = vec![params];
         if k > 1 {
-            all.push(FusionParams { voxel_size, color: rgb, ..params });
+            // The fine volume records the scan's distances; the free space it saw comes from the
+            // model-size fusion (`blend_completion`), so it is not carved a second time.
+            all.push(FusionParams { voxel_size, color: rgb, carve_free_space: false, ..params });
         }
         let bar = progress(quiet, "fusing");
         let mut fused = fuse_scan_multi_within(&scan, &selection, &all, up, &bundle.budget, &bar).context("fusion failed")?;
@@ -137,7 +139,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let blend = match fine.as_mut() {
         Some(f) => {
             spin.set_message("blending");
-            Some(blend_completion(f, &done.volume).context("blending the completion into the scan")?)
+            Some(blend_completion(f, &done.volume, &input).context("blending the completion into the scan")?)
         }
         None => None,
     };

@@ -109,7 +109,8 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
             } else {
                 // The scan's own values where it observed, the completion elsewhere.
                 let mut blended = volume.clone();
-                let stats = blend_completion(&mut blended, &done.volume).context("blending the completion into the scan")?;
+                let stats =
+                    blend_completion(&mut blended, &done.volume, &volume).context("blending the completion into the scan")?;
                 let mut mesh = extract(&blended, Some(color))?;
                 let flat = a.completed_color == CompletedColorArg::Flat && mesh.colors.is_some();
                 if a.attributes || flat {
