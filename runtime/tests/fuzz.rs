@@ -422,7 +422,15 @@ fn fuzz_child() {
         "| reader | seeds | executions | accepted | rejected (error) | panics | slowest execution |\n|---|---:|---:|---:|---:|---:|---:|\n",
     );
     let mut total_panics = 0;
+    // SGNN_FUZZ_ONLY="depth PNG,pose text": only these readers (each keeps its own seed).
+    let only: Option<Vec<String>> = std::env::var("SGNN_FUZZ_ONLY")
+        .ok()
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| s.split(',').map(|n| n.trim().to_string()).collect());
     for (ti, t) in targets(&dir.0).into_iter().enumerate() {
+        if only.as_ref().is_some_and(|o| !o.iter().any(|n| n == t.name)) {
+            continue;
+        }
         let mut m = Mutator { rng: SplitMix64::new(0xF022 + ti as u64) };
         let mut tally = Tally::default();
         let start = Instant::now();
