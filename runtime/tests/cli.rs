@@ -223,15 +223,17 @@ fn crafted_inputs_fail_before_taking_memory() {
     fuse_fails(&dir, &far_scan, &[], &["frame 000000", "coordinate range", "131072 voxels"]);
     ok(&run_infer(&["fuse", s(&far_scan), "-o", s(&dir.path("far4.tsdf")), "--voxel-size", "0.04"]));
 
-    // A .tsdf with two voxels 100 000 voxels apart: the dense coarse grid over its box would
-    // take petabytes; refused naming the box, and --max-memory bounds a normal scene too.
+    // A .tsdf whose surface is a chain of voxels 3 m apart (closer than the parts' gap, so one
+    // part) over 100 000 voxels: the dense coarse grid over its box would take petabytes; refused
+    // naming the box, and --max-memory bounds a normal scene too.
     let model = crate::support::root().join("models/default");
     let mut v = sgnn_runtime::fusion::TsdfVolume::new(
         sgnn_runtime::fusion::VoxelGrid { voxel_size: 0.04, alignment: sgnn_runtime::geometry::UpAlignment::NONE },
         3.0,
     );
-    v.set_fused([0, 0, 0], 0.5, 1.0).expect("in range");
-    v.set_fused([100_000, 100_000, 10], -0.5, 1.0).expect("in range");
+    for k in 0..=1333 {
+        v.set_fused([k * 75, k * 75, k * 75], if k % 2 == 0 { 0.5 } else { -0.5 }, 1.0).expect("in range");
+    }
     let far = dir.path("far.tsdf");
     sgnn_runtime::tsdf::write_tsdf(&far, &v, serde_json::json!({})).expect("write");
     let out = dir.path("out");
@@ -239,7 +241,7 @@ fn crafted_inputs_fail_before_taking_memory() {
     let glb = out.join("c.glb");
     fails(
         &run_infer(&["complete", s(&far), "-m", s(&model), "-o", s(&glb)]),
-        &["dense coarse grid", "4000.0 × 4000.0", "memory budget", "--max-memory"],
+        &["dense coarse grid", "3999.0 × 3999.0", "memory budget", "--max-memory"],
     );
     let scan = fixture(&dir, "scan");
     fails(

@@ -16,7 +16,7 @@ use std::sync::Arc;
 
 use super::executor::Reg;
 use super::program::{RegId, Step};
-use super::{Bundle, CompleteError, Completion, ExecuteError, LevelResult, PlanResult, SceneInput, predicted_volume};
+use super::{Bundle, CompleteError, Completion, ExecuteError, LevelResult, PlanResult, SceneInput};
 use crate::fusion::TsdfVolume;
 use crate::sparse::{Coord, CoordSet, KernelMapCache};
 
@@ -31,23 +31,17 @@ pub fn chunk_layout(chunk: usize, multiple: usize) -> Result<(usize, usize), Str
     Ok((margin, chunk - 2 * margin))
 }
 
+/// A level's sites gathered from several runs (chunks, or parts of a scene).
 #[derive(Default)]
-struct Merged {
-    coords: Vec<Coord>,
-    occ: Vec<f32>,
-    sdf: Vec<f32>,
+pub(super) struct Merged {
+    pub(super) coords: Vec<Coord>,
+    pub(super) occ: Vec<f32>,
+    pub(super) sdf: Vec<f32>,
 }
 
 /// Completes `input` with the refinement levels chunk by chunk (see the module docs).
 pub fn complete_volume_chunked(bundle: &Bundle, input: &TsdfVolume, chunk: usize) -> Result<Completion, CompleteError> {
-    let m = &bundle.manifest;
-    let tau = m.truncation_voxels;
-    let scene = bundle.scene_input(input)?;
-    let (lo, n) = (scene.origin, scene.sites.len());
-    let dims = scene.dims;
-    let result = bundle.execute_chunked(scene, chunk)?;
-    let volume = predicted_volume(input, tau, bundle.manifest.occupancy_logit_threshold, lo, &result)?;
-    Ok(Completion { volume, origin: lo, dims, input_sites: n, result })
+    super::completion::complete_anchored(bundle, input, Some(chunk), None)
 }
 
 impl Bundle {

@@ -67,6 +67,21 @@ pub fn scene_input(
     dense_stride: usize,
     budget: &crate::MemoryBudget,
 ) -> Result<SceneInput, CompleteError> {
+    scene_input_anchored(input, voxel_size, tau, multiple, dense_stride, budget, None)
+}
+
+/// [`scene_input`] with the grid's origin moved down (by less than `multiple` voxels per axis) to
+/// `anchor` plus a multiple of `multiple`, so that several grids anchored alike share the
+/// network's coarse lattices (see [`super::complete_parts`]).
+pub(super) fn scene_input_anchored(
+    input: &TsdfVolume,
+    voxel_size: f32,
+    tau: f32,
+    multiple: usize,
+    dense_stride: usize,
+    budget: &crate::MemoryBudget,
+    anchor: Option<[i32; 3]>,
+) -> Result<SceneInput, CompleteError> {
     if dense_stride == 0 || !multiple.is_multiple_of(dense_stride) {
         return Err(CompleteError::Mismatch(format!(
             "the grid multiple {multiple} is not a multiple of the dense stride {dense_stride}"
@@ -106,6 +121,10 @@ pub fn scene_input(
             hi[k] = hi[k].max(v[k]);
         }
     }
+    if let Some(a) = anchor {
+        let m = multiple as i32;
+        lo = [0, 1, 2].map(|k| a[k] + (lo[k] - a[k]).div_euclid(m) * m);
+    }
     let dims = [0, 1, 2].map(|k| ((hi[k] - lo[k] + 1) as usize).div_ceil(multiple) * multiple);
     if dims.iter().any(|&d| d > crate::sparse::COORD_MAX as usize) {
         return Err(CompleteError::Mismatch(format!("the scene spans {dims:?} voxels, more than the coordinate range")));
@@ -130,19 +149,40 @@ pub fn scene_input(
 impl Bundle {
     /// [`scene_input`] with this bundle's voxel size, truncation, size multiple and dense stride.
     pub fn scene_input(&self, input: &TsdfVolume) -> Result<SceneInput, CompleteError> {
+        self.scene_input_anchored(input, None)
+    }
+
+    /// [`Bundle::scene_input`] with the origin anchored (see [`scene_input_anchored`]).
+    pub(super) fn scene_input_anchored(&self, input: &TsdfVolume, anchor: Option<[i32; 3]>) -> Result<SceneInput, CompleteError> {
         let m = &self.manifest;
-        scene_input(input, m.voxel_size_m, m.truncation_voxels, self.size_multiple(), self.dense_stride(), &self.budget)
+        let (multiple, stride) = (self.size_multiple(), self.dense_stride());
+        scene_input_anchored(input, m.voxel_size_m, m.truncation_voxels, multiple, stride, &self.budget, anchor)
     }
 }
 
-/// Completes `input` (fused at the bundle's voxel size and truncation).
+/// Completes `input` (fused at the bundle's voxel size and truncation) on one grid over its
+/// whole extent ([`super::complete_parts`] completes parts far apart on grids of their own).
 pub fn complete_volume(bundle: &Bundle, input: &TsdfVolume) -> Result<Completion, CompleteError> {
+    complete_anchored(bundle, input, None, None)
+}
+
+/// [`complete_volume`] (or, with `chunk`, [`super::complete_volume_chunked`]) with the grid's
+/// origin anchored.
+pub(super) fn complete_anchored(
+    bundle: &Bundle,
+    input: &TsdfVolume,
+    chunk: Option<usize>,
+    anchor: Option<[i32; 3]>,
+) -> Result<Completion, CompleteError> {
     let m = &bundle.manifest;
     let tau = m.truncation_voxels;
-    let scene = bundle.scene_input(input)?;
+    let scene = bundle.scene_input_anchored(input, anchor)?;
     let (lo, dims) = (scene.origin, scene.dims);
     let input_sites = scene.sites.len();
-    let result = bundle.execute(scene)?;
+    let result = match chunk {
+        Some(c) => bundle.execute_chunked(scene, c)?,
+        None => bundle.execute(scene)?,
+    };
     let volume = predicted_volume(input, tau, m.occupancy_logit_threshold, lo, &result)?;
     Ok(Completion { volume, origin: lo, dims, input_sites, result })
 }

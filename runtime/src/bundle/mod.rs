@@ -14,6 +14,7 @@ mod free_space;
 mod golden;
 mod manifest;
 mod program;
+mod scene_parts;
 mod weights;
 
 pub use blend::{BlendError, BlendStats, annotate_blended, blend_completion, voxel_ratio};
@@ -34,4 +35,5 @@ pub use manifest::{
     BUNDLE_FILES, BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, MAX_LEVELS, Manifest, PlanOp, fnv1a64_hex,
 };
 pub use program::Program;
+pub use scene_parts::{PART_GAP_M, PartsCompletion, PartsError, complete_parts, split_parts};
 pub use weights::Weights;

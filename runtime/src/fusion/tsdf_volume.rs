@@ -96,6 +96,15 @@ impl TsdfVolume {
         Some(&self.blocks[i as usize])
     }
 
+    /// Adds a copy of `block` (from a volume on the same grid); a block already at its
+    /// coordinate is replaced.
+    pub(crate) fn insert_block(&mut self, block: &Block) -> Result<(), OutOfRange> {
+        let key = block_key(block.coord).ok_or(OutOfRange(voxel_of(block.coord, 0)))?;
+        let bi = self.block_index_or_insert(key);
+        self.blocks[bi] = block.clone();
+        Ok(())
+    }
+
     /// True if the block with key `key` is allocated.
     pub(crate) fn has_block_key(&self, key: u64) -> bool {
         self.index.contains_key(&key)

@@ -5,8 +5,8 @@ use std::time::Instant;
 use anyhow::Context;
 use serde_json::json;
 use sgnn_runtime::bundle::{
-    Bundle, annotate_blended, annotate_mesh, blend_completion, complete_volume, complete_volume_chunked, input_surface_areas,
-    surface_areas, voxel_ratio,
+    Bundle, PART_GAP_M, annotate_blended, annotate_mesh, blend_completion, complete_parts, input_surface_areas, surface_areas,
+    voxel_ratio,
 };
 use sgnn_runtime::fusion::{FusionParams, fuse_scan_multi_within};
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
@@ -116,19 +116,11 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let seconds_input = t.elapsed().as_secs_f64();
     let spin = spinner(quiet, "completing");
     let t = Instant::now();
-    let mut done = match a.chunk {
-        Some(c) => complete_volume_chunked(&bundle, &input, c),
-        None => complete_volume(&bundle, &input),
-    }
-    .with_context(|| format!("completing {}", a.input.display()))?;
-    let rule = match a.keep.0 {
-        Some(rule) => {
-            let (kept, stats) = rule.apply(&done.volume, &input, &bundle.budget).context("--keep")?;
-            done.volume = kept;
-            Some((rule, stats))
-        }
-        None => None,
-    };
+    // Surfaces far apart (≥ PART_GAP_M) are completed on grids of their own.
+    let parts = complete_parts(&bundle, &input, a.chunk, a.keep.0.as_ref())
+        .with_context(|| format!("completing {}", a.input.display()))?;
+    let done = parts.completion;
+    let rule = a.keep.0.zip(parts.rule);
     let seconds_complete = t.elapsed().as_secs_f64();
     anyhow::ensure!(
         done.volume.stats().fused_voxels > 0,
@@ -193,10 +185,17 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         ),
         (
             "grid",
-            format!(
-                "{} × {} × {} voxels from {:?}, {} input sites",
-                done.dims[0], done.dims[1], done.dims[2], done.origin, done.input_sites
-            ),
+            match parts.parts.as_slice() {
+                [(o, d, n)] => format!("{} × {} × {} voxels from {o:?}, {n} input sites", d[0], d[1], d[2]),
+                many => format!(
+                    "{} parts at least {PART_GAP_M} m apart, each on its own grid: {}",
+                    many.len(),
+                    many.iter()
+                        .map(|(o, d, n)| format!("{} × {} × {} from {o:?} ({n} input sites)", d[0], d[1], d[2]))
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                ),
+            },
         ),
         ("levels", per_level.join(", ")),
         ("up", up_choice.as_ref().map_or_else(|| "as fused in the .tsdf".into(), UpChoice::text)),
@@ -278,6 +277,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "dims": done.dims,
             "origin": done.origin,
             "input_sites": done.input_sites,
+            "parts": parts.parts.iter().map(|(o, d, n)| json!({"origin": o, "dims": d, "input_sites": n})).collect::<Vec<_>>(),
             "up": up_choice.as_ref().map(UpChoice::json),
             "occupancy_logit_threshold": m.occupancy_logit_threshold,
             "levels": r.levels.iter().map(|l| json!({"level": l.level, "candidates": l.set.len()})).collect::<Vec<_>>(),
