@@ -72,6 +72,7 @@ fn runtime_matches_burn(config: sgnn::train::TrainConfig, tag: &str) {
             sites: batch.input_coords.clone(),
             tsdf: batch.input_sdf.clone(),
             free_space: batch.free_space[0].clone(),
+            keep: None,
         };
         if bundle.uses_free_space() {
             // The channels reach the dense stage: without them its prediction changes.

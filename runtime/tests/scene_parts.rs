@@ -106,13 +106,18 @@ fn two_copies_far_apart_complete_exactly_as_one_does() {
         }
     }
     assert_eq!(split_parts(&two, PART_GAP_M, bundle.size_multiple()).map(|p| p.len()), Some(2), "two parts");
-    let alone = complete_volume(&bundle, &one).expect("one copy");
     let rule = CompletionRule::parse("gap:4").expect("rule");
     for rule in [None, rule.as_ref()] {
-        let alone = match rule {
-            Some(r) => r.apply(&alone.volume, &one, &bundle.budget).expect("rule").0,
-            None => alone.volume.clone(),
-        };
+        // One copy alone (one part: as `complete` runs it, pruned to the rule's region if any).
+        let alone = complete_parts(&bundle, &one, None, rule).expect("one copy");
+        assert_eq!(alone.parts.len(), 1);
+        if rule.is_none() {
+            assert_eq!(
+                alone.completion.volume.observed_voxels(),
+                complete_volume(&bundle, &one).expect("one").volume.observed_voxels()
+            );
+        }
+        let alone = alone.completion.volume;
         let both = complete_parts(&bundle, &two, None, rule).expect("two copies");
         assert_eq!(both.parts.len(), 2);
         assert_eq!(both.parts[0].2 + both.parts[1].2, both.completion.input_sites);
@@ -127,7 +132,8 @@ fn two_copies_far_apart_complete_exactly_as_one_does() {
         assert_eq!(out.observed_voxels().len(), 2 * predicted.len(), "nothing else is predicted");
         // The merged plan outputs hold both parts' candidates.
         let last = both.completion.result.levels.last().expect("levels");
-        let single = alone_levels(&bundle, &one);
+        let single = complete_parts(&bundle, &one, None, rule).expect("one").completion.result;
+        let single = single.levels.last().map_or(0, |l| l.set.len());
         assert_eq!(last.set.len(), 2 * single, "finest level candidates of both parts");
     }
     // A copy off the network's lattice (163, 21 voxels): the copy's grid is anchored to the
@@ -162,15 +168,15 @@ fn two_copies_far_apart_complete_exactly_as_one_does() {
         assert!(last.set.find(c).is_some(), "predicted voxel {v:?} is no finest-level candidate");
     }
 
-    // Chunked, part by part: the same voxels as whole-part runs (chunks reproduce them to ±3).
-    let chunked = complete_parts(&bundle, &two, Some(4 * bundle.size_multiple()), None).expect("chunked");
-    let whole = complete_parts(&bundle, &two, None, None).expect("whole");
-    let (a, b) = (chunked.completion.volume.observed_voxels().len(), whole.completion.volume.observed_voxels().len());
-    assert!(a.abs_diff(b) <= 6, "{a} vs {b}");
-}
-
-fn alone_levels(bundle: &Bundle, v: &TsdfVolume) -> usize {
-    complete_volume(bundle, v).expect("complete").result.levels.last().map_or(0, |l| l.set.len())
+    // Chunked, part by part: the same voxels as whole-part runs (chunks reproduce them to ±3),
+    // with and without pruning to the rule's region (chunks look the mask up at their origin).
+    let rule = CompletionRule::parse("gap:4").expect("rule");
+    for rule in [None, rule.as_ref()] {
+        let chunked = complete_parts(&bundle, &two, Some(4 * bundle.size_multiple()), rule).expect("chunked");
+        let whole = complete_parts(&bundle, &two, None, rule).expect("whole");
+        let (a, b) = (chunked.completion.volume.observed_voxels().len(), whole.completion.volume.observed_voxels().len());
+        assert!(a.abs_diff(b) <= 6, "{a} vs {b} (rule {rule:?})");
+    }
 }
 
 #[test]

@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use sgnn_runtime::bundle::{Bundle, CompletionRule, blend_completion, complete_volume};
+use sgnn_runtime::bundle::{Bundle, CompletionRule, blend_completion, complete_parts, complete_volume};
 use sgnn_runtime::fusion::{FusionParams, Integrator, TsdfVolume};
 use sgnn_runtime::geometry::{UpAlignment, Vec3};
 use sgnn_runtime::mesh::marching_cubes;
@@ -152,4 +152,18 @@ fn the_shipped_model_completes_the_demo_room() {
     );
     assert!(cov_kept >= cov_out - 0.02, "the rule keeps the filled floor: {cov_out:.3} → {cov_kept:.3}");
     assert!(out_kept <= 0.002 && out_kept <= out_raw, "nothing outside the room: {out_raw:.4} → {out_kept:.4}");
+    // What `complete` runs: every level pruned to the rule's region, then the rule. The same
+    // floor and nothing outside, from fewer finest-level candidates.
+    let pruned = complete_parts(&bundle, &input, None, Some(&rule)).expect("pruned");
+    let mut written_pruned = input.clone();
+    blend_completion(&mut written_pruned, &pruned.completion.volume, &input).expect("blend");
+    let (cov_pruned, out_pruned) = (floor_coverage(&written_pruned), outside_share(&written_pruned));
+    let candidates = |r: &sgnn_runtime::bundle::PlanResult| r.levels.last().map_or(0, |l| l.set.len());
+    let (c_all, c_pruned) = (candidates(&done.result), candidates(&pruned.completion.result));
+    println!(
+        "pruned to the rule's region: finest-level candidates {c_all} → {c_pruned}; open floor covered {cov_pruned:.3}; outside {out_pruned:.4}"
+    );
+    assert!(c_pruned < c_all, "pruning skips candidates: {c_all} → {c_pruned}");
+    assert!((cov_pruned - cov_kept).abs() <= 0.02, "the same filled floor: {cov_kept:.3} vs {cov_pruned:.3}");
+    assert!(out_pruned <= 0.002, "nothing outside the room: {out_pruned:.4}");
 }

@@ -6,7 +6,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use sgnn_runtime::bundle::{Bundle, CompletionRule, blend_completion, complete_volume, predicted_volume, scene_input};
+use sgnn_runtime::bundle::{
+    Bundle, CompletionRule, blend_completion, complete_parts, complete_volume, predicted_volume, scene_input,
+};
 
 use crate::model::Sgnn;
 use sgnn_runtime::fusion::{BLOCK_SIZE, TsdfVolume};
@@ -98,6 +100,19 @@ impl Completer<'_> {
         match self {
             Completer::Bundle(b) => b.manifest.truncation_voxels,
             Completer::Burn(..) => 3.0,
+        }
+    }
+
+    /// The completion under `rule`, as `sgnn-infer complete --keep RULE` computes it: a bundle
+    /// prunes every level to the rule's region ([`sgnn_runtime::bundle::KeepMask`]) and applies
+    /// the rule to what it predicts; a burn model (no pruning) has the rule applied to its
+    /// completion `pred` of `input`.
+    pub fn complete_under(&self, rule: &CompletionRule, input: &TsdfVolume, pred: &TsdfVolume) -> Result<TsdfVolume, String> {
+        match self {
+            Completer::Bundle(b) => {
+                complete_parts(b, input, None, Some(rule)).map(|d| d.completion.volume).map_err(|e| e.to_string())
+            }
+            Completer::Burn(..) => rule.apply(pred, input, &Default::default()).map(|(v, _)| v).map_err(|e| e.to_string()),
         }
     }
 
@@ -241,7 +256,7 @@ pub fn evaluate_scene(
     let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
     scene.score("blended", &blended, Some(&mb), tau, &mut out);
     for rule in rules {
-        let (kept, _) = rule.apply(&pred, &scene.input, &Default::default()).map_err(|e| scene.err(e.to_string()))?;
+        let kept = completer.complete_under(rule, &scene.input, &pred).map_err(|e| scene.err(e))?;
         let mk = marching_cubes(&kept).map_err(|e| scene.err(e.to_string()))?;
         scene.score(&format!("sgnn-{rule}"), &kept, Some(&mk), tau, &mut out);
         let mut blended = scene.input.clone();

@@ -41,13 +41,13 @@ pub(super) struct Merged {
 
 /// Completes `input` with the refinement levels chunk by chunk (see the module docs).
 pub fn complete_volume_chunked(bundle: &Bundle, input: &TsdfVolume, chunk: usize) -> Result<Completion, CompleteError> {
-    super::completion::complete_anchored(bundle, input, Some(chunk), None)
+    super::completion::complete_anchored(bundle, input, Some(chunk), None, None)
 }
 
 impl Bundle {
     /// [`Bundle::execute`] with the levels after the dense stage run in chunks of `chunk` voxels.
     pub fn execute_chunked(&self, scene: SceneInput, chunk: usize) -> Result<PlanResult, ExecuteError> {
-        let SceneInput { sites, tsdf, dims, free_space, .. } = scene;
+        let SceneInput { sites, tsdf, dims, free_space, keep, .. } = scene;
         let multiple = self.size_multiple();
         let (margin, core) = chunk_layout(chunk, multiple).map_err(ExecuteError::Input)?;
         let program = &self.program;
@@ -71,7 +71,9 @@ impl Bundle {
         let mut out = PlanResult::default();
         self.check_input(&sites, &tsdf, &free_space, dims)?;
         let mut input = Some((sites, tsdf));
-        let stopped = self.run_steps(0..split, &mut regs, &mut input, &free_space, dims, &mut out, &maps)?;
+        let keep = keep.as_deref();
+        let stopped =
+            self.run_steps(0..split, &mut regs, &mut input, &free_space, dims, &mut out, &maps, keep.map(|k| (k, [0; 3])))?;
         out.kernel_maps = maps.stats();
         if stopped {
             return Ok(out);
@@ -122,7 +124,8 @@ impl Bundle {
                     let chunk_maps = KernelMapCache::new();
                     let mut r = PlanResult::default();
                     let steps = split..program.steps.len();
-                    self.run_steps(steps, &mut chunk_regs, &mut None, &free_space, [chunk; 3], &mut r, &chunk_maps)?;
+                    let at = keep.map(|k| (k, origin));
+                    self.run_steps(steps, &mut chunk_regs, &mut None, &free_space, [chunk; 3], &mut r, &chunk_maps, at)?;
                     let st = chunk_maps.stats();
                     out.kernel_maps.builds += st.builds;
                     out.kernel_maps.hits += st.hits;

@@ -17,6 +17,9 @@ pub enum CompleteError {
     /// The scene does not fit the memory budget.
     #[error(transparent)]
     Budget(#[from] crate::BudgetError),
+    /// The completion rule's region for pruning could not be computed.
+    #[error(transparent)]
+    Rule(#[from] super::CompletionRuleError),
 }
 
 /// Bytes the dense stage takes per cell of its grid (its input, activations and outputs,
@@ -53,6 +56,8 @@ pub struct SceneInput {
     /// What the input saw as empty or never observed, per cell of the dense grid (used by
     /// bundles trained with free-space input).
     pub free_space: FreeSpaceGrid,
+    /// If set, every level keeps only the sites this mask allows (a completion rule's region).
+    pub keep: Option<std::sync::Arc<super::KeepMask>>,
 }
 
 /// The network input of a whole volume fused at `voxel_size` with truncation `tau` voxels: every
@@ -143,7 +148,7 @@ pub(super) fn scene_input_anchored(
          (sgnn-infer info), drop the frames that jump, crop the volume, or raise --max-memory",
     )?;
     let free_space = FreeSpaceGrid::from_volume(input, lo, dims, dense_stride);
-    Ok(SceneInput { origin: lo, dims, sites, tsdf, free_space })
+    Ok(SceneInput { origin: lo, dims, sites, tsdf, free_space, keep: None })
 }
 
 impl Bundle {
@@ -163,7 +168,7 @@ impl Bundle {
 /// Completes `input` (fused at the bundle's voxel size and truncation) on one grid over its
 /// whole extent ([`super::complete_parts`] completes parts far apart on grids of their own).
 pub fn complete_volume(bundle: &Bundle, input: &TsdfVolume) -> Result<Completion, CompleteError> {
-    complete_anchored(bundle, input, None, None)
+    complete_anchored(bundle, input, None, None, None)
 }
 
 /// [`complete_volume`] (or, with `chunk`, [`super::complete_volume_chunked`]) with the grid's
@@ -173,10 +178,15 @@ pub(super) fn complete_anchored(
     input: &TsdfVolume,
     chunk: Option<usize>,
     anchor: Option<[i32; 3]>,
+    prune: Option<&super::CompletionRule>,
 ) -> Result<Completion, CompleteError> {
     let m = &bundle.manifest;
     let tau = m.truncation_voxels;
-    let scene = bundle.scene_input_anchored(input, anchor)?;
+    let mut scene = bundle.scene_input_anchored(input, anchor)?;
+    if let Some(r) = prune {
+        let region = r.region(input, scene.origin, scene.dims, &bundle.budget)?;
+        scene.keep = Some(std::sync::Arc::new(super::KeepMask::new(&region, scene.dims, bundle.dense_stride() as u32)));
+    }
     let (lo, dims) = (scene.origin, scene.dims);
     let input_sites = scene.sites.len();
     let result = match chunk {

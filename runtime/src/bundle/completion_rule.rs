@@ -159,6 +159,43 @@ impl CompletionRule {
         Ok(tests)
     }
 
+    /// The region this rule keeps over the box of `dims` voxels from `lo` (x fastest): every
+    /// voxel the input holds a value for, and every unobserved voxel that passes the tests, with
+    /// lines ending at the box's faces. [`CompletionRule::apply`] keeps a subset of it (its box,
+    /// the predicted voxels' bounds, lies inside the network's grid), so the network may skip
+    /// everything outside it (see [`super::KeepMask`]).
+    pub fn region(
+        &self,
+        input: &TsdfVolume,
+        lo: [i32; 3],
+        dims: [usize; 3],
+        budget: &crate::MemoryBudget,
+    ) -> Result<Vec<bool>, CompletionRuleError> {
+        let tests = self.tests(input.grid().voxel_size)?;
+        let grid = BoxGrid { lo, dims };
+        budget.check(
+            format!("the completion rule's sweeps over {:?} voxels", grid.dims),
+            crate::MemoryBudget::bytes_of(grid.len() as u64, RULE_BYTES_PER_VOXEL),
+            "crop the scene, raise --max-memory, or keep all the network predicts (--keep all)",
+        )?;
+        let states = grid.states(input);
+        let mut kept: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
+        let mut pass_all = vec![true; grid.len()];
+        for (kind, limit) in tests {
+            let pass = match kind {
+                RuleKind::Gap => bridged(&states, &grid, limit),
+                RuleKind::Reach => reachable(&states, &grid, limit),
+            };
+            for (k, p) in pass_all.iter_mut().zip(pass) {
+                *k &= p;
+            }
+        }
+        for (k, p) in kept.iter_mut().zip(pass_all) {
+            *k |= p;
+        }
+        Ok(kept)
+    }
+
     /// `prediction` with every voxel removed that the input did not observe and the rule does
     /// not keep, and what was removed.
     pub fn apply(

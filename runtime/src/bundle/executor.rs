@@ -88,13 +88,14 @@ impl Bundle {
     /// with their TSDF values and free-space shares; `dims` must be multiples of
     /// [`Bundle::size_multiple`] (see [`Bundle::scene_input`]).
     pub fn execute(&self, scene: SceneInput) -> Result<PlanResult, ExecuteError> {
-        let SceneInput { sites, tsdf, dims, free_space, .. } = scene;
+        let SceneInput { sites, tsdf, dims, free_space, keep, .. } = scene;
         self.check_input(&sites, &tsdf, &free_space, dims)?;
         let maps = KernelMapCache::new();
         let mut regs: Vec<Option<Reg>> = (0..self.program.registers()).map(|_| None).collect();
         let mut out = PlanResult::default();
         let mut input = Some((sites, tsdf));
-        self.run_steps(0..self.program.steps.len(), &mut regs, &mut input, &free_space, dims, &mut out, &maps)?;
+        let keep = keep.as_deref().map(|k| (k, [0; 3]));
+        self.run_steps(0..self.program.steps.len(), &mut regs, &mut input, &free_space, dims, &mut out, &maps, keep)?;
         out.kernel_maps = maps.stats();
         Ok(out)
     }
@@ -152,7 +153,16 @@ impl Bundle {
         dims: [usize; 3],
         out: &mut PlanResult,
         maps: &KernelMapCache,
+        keep: Option<(&super::KeepMask, [i32; 3])>,
     ) -> Result<bool, ExecuteError> {
+        // A site of stride `s` at `c` (coordinates of this run's grid, whose voxel origin is
+        // `offset` in the mask's grid) may be kept.
+        let allowed = |c: Coord, s: u32| {
+            keep.is_none_or(|(mask, offset)| {
+                let si = s as i32;
+                mask.keeps(s, Coord::new(0, c.x + offset[0] / si, c.y + offset[1] / si, c.z + offset[2] / si))
+            })
+        };
         let m = &self.manifest;
         let p = &self.program;
         let mut stage: Option<(String, Instant)> = None;
@@ -315,14 +325,15 @@ impl Bundle {
                     let d = out.dense_dims;
                     let cells = d[0] * d[1] * d[2];
                     let (_, occ) = dense_register(p, i, regs, *logits)?;
-                    let kept = keep_rows(occ, m.occupancy_logit_threshold, m.max_sites);
-                    let sites: Vec<Coord> = kept
-                        .iter()
-                        .map(|&cell| {
-                            let c = cell as usize;
-                            Coord::new(0, (c / (d[1] * d[2])) as i32, ((c / d[2]) % d[1]) as i32, (c % d[2]) as i32)
-                        })
-                        .collect();
+                    let cell_coord = |cell: u32| {
+                        let c = cell as usize;
+                        Coord::new(0, (c / (d[1] * d[2])) as i32, ((c / d[2]) % d[1]) as i32, (c % d[2]) as i32)
+                    };
+                    let mut kept = keep_rows(occ, m.occupancy_logit_threshold, m.max_sites);
+                    if keep.is_some() {
+                        kept.retain(|&cell| allowed(cell_coord(cell), *stride));
+                    }
+                    let sites: Vec<Coord> = kept.iter().map(|&cell| cell_coord(cell)).collect();
                     let parts: Vec<(usize, &[f32])> =
                         inputs.iter().map(|&r| dense_register(p, i, regs, r)).collect::<Result<_, _>>()?;
                     let c: usize = parts.iter().map(|p| p.0).sum();
@@ -344,8 +355,12 @@ impl Bundle {
                 }
                 Step::Prune { logits, input: r, out: o } => {
                     let (_, _, l) = sparse_register(p, i, regs, *logits)?;
-                    let kept = keep_rows(l, m.occupancy_logit_threshold, m.max_sites);
+                    let mut kept = keep_rows(l, m.occupancy_logit_threshold, m.max_sites);
                     let (set, c, x) = sparse_register(p, i, regs, *r)?;
+                    if keep.is_some() {
+                        let (coords, s) = (set.coords(), set.stride());
+                        kept.retain(|&row| allowed(coords[row as usize], s));
+                    }
                     let mut data = Vec::with_capacity(kept.len() * c);
                     for &row in &kept {
                         data.extend_from_slice(&x[row as usize * c..(row as usize + 1) * c]);

@@ -12,6 +12,7 @@ mod dense_stage;
 mod executor;
 mod free_space;
 mod golden;
+mod keep_mask;
 mod manifest;
 mod program;
 mod scene_parts;
@@ -31,6 +32,7 @@ pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};
 pub use free_space::{FREE_SPACE_CHANNELS, FreeSpaceGrid};
 pub use golden::{Golden, GoldenLevel};
+pub use keep_mask::KeepMask;
 pub use manifest::{
     BUNDLE_FILES, BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, MAX_LEVELS, Manifest, PlanOp, fnv1a64_hex,
 };

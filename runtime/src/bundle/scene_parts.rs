@@ -149,7 +149,7 @@ pub fn complete_parts(
 ) -> Result<PartsCompletion, PartsError> {
     let multiple = bundle.size_multiple();
     let run = |part: &TsdfVolume, anchor: Option<[i32; 3]>| -> Result<(Completion, Option<RuleStats>), PartsError> {
-        let mut done = complete_anchored(bundle, part, chunk, anchor)?;
+        let mut done = complete_anchored(bundle, part, chunk, anchor, rule)?;
         let stats = match rule {
             Some(r) => {
                 let (kept, stats) = r.apply(&done.volume, part, &bundle.budget)?;
