@@ -19,6 +19,11 @@ crashes=${CRASHES:-/tmp/sgnn-fuzz-crashes}
 mkdir -p "$crashes"
 report=$(mktemp)
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/var/tmp/sgnn-target}"
+# The readers' inputs are written to a scratch folder per execution: on tmpfs where there is one
+# (5 readers × 10⁶ executions took 431 s there, ≈ 4× the rate on the ext4 /tmp).
+if [ -z "${TMPDIR:-}" ] && [ -d /dev/shm ] && [ -w /dev/shm ]; then
+  export TMPDIR=/dev/shm
+fi
 bin=$(cargo test -q -p sgnn-runtime --test runtime --no-run --message-format=json \
   | python3 -c 'import json,sys
 for l in sys.stdin:
