@@ -20,7 +20,8 @@ mkdir -p "$crashes"
 report=$(mktemp)
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/var/tmp/sgnn-target}"
 # The readers' inputs are written to a scratch folder per execution: on tmpfs where there is one
-# (5 readers × 10⁶ executions took 431 s there, ≈ 4× the rate on the ext4 /tmp).
+# (5 readers × 10⁶ executions took 431 s there: about 3× the rate of the same readers on the
+# ext4 /tmp in the campaign before, under a similar load).
 if [ -z "${TMPDIR:-}" ] && [ -d /dev/shm ] && [ -w /dev/shm ]; then
   export TMPDIR=/dev/shm
 fi
