@@ -21,9 +21,45 @@ fn write_f32(path: &Path, data: &[f32]) -> std::io::Result<()> {
     std::fs::write(path, bytes)
 }
 
+/// `dense_stage MODEL.onnx C X,Y,Z`: one ONNX graph with a `[1, C, X, Y, Z]` input (e.g. a single
+/// layer of the dense stage, from `scripts/tract_layer_repro.py`), timed the same way.
+fn run_onnx(path: &str, c: &str, grid: &str) -> Result<(), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
+    let stage = sgnn_runtime::bundle::DenseStage::parse(&bytes)?;
+    let c: usize = c.parse().map_err(|_| format!("channels {c:?}"))?;
+    let g: Vec<usize> = grid.split(',').filter_map(|t| t.parse().ok()).collect();
+    let [x, y, z] = g[..] else { return Err(format!("grid {grid:?}: expected X,Y,Z")) };
+    let shape = [1, c, x, y, z];
+    let n: usize = shape.iter().product();
+    let mut rng = SplitMix64::new(7);
+    let data: Vec<f32> = (0..n).map(|_| (rng.normal() as f32).max(0.0)).collect();
+    let t = Instant::now();
+    stage.run(shape, data.clone())?;
+    let first = t.elapsed().as_secs_f64();
+    let reps: usize = std::env::var("REPS").ok().and_then(|v| v.parse().ok()).unwrap_or(7);
+    let mut ms: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            stage.run(shape, data.clone()).map(|_| t.elapsed().as_secs_f64() * 1e3)
+        })
+        .collect::<Result<_, _>>()?;
+    ms.sort_by(f64::total_cmp);
+    println!(
+        "{{\"runtime\":\"tract\",\"model\":{path:?},\"first_run_s\":{first:.4},\"median_ms\":{:.3},\"min_ms\":{:.3}}}",
+        ms[ms.len() / 2],
+        ms[0]
+    );
+    Ok(())
+}
+
 fn run() -> Result<(), String> {
     // `cargo bench` appends `--bench`; every other argument is ours.
     let args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    if let [model, c, grid] = &args[..]
+        && model.ends_with(".onnx")
+    {
+        return run_onnx(model, c, grid);
+    }
     let [bundle, out, grids @ ..] = &args[..] else {
         return Err("usage: dense_stage BUNDLE OUT_DIR [X,Y,Z ...]".into());
     };

@@ -60,6 +60,73 @@ impl Graph {
         });
     }
 
+    fn tensor_i64(&mut self, name: &str, data: &[i64]) {
+        self.init.push(pb::TensorProto {
+            name: name.into(),
+            dims: vec![data.len() as i64],
+            data_type: pb::tensor_proto::DataType::Int64 as i32,
+            raw_data: data.iter().flat_map(|v| v.to_le_bytes()).collect(),
+            ..Default::default()
+        });
+    }
+
+    /// A ConvTranspose with kernel 4, stride 2, padding 1 (`weight` `[ci, co, 4, 4, 4]`, row-major)
+    /// written as eight stride-1 Convs with 2³ kernels, one per output parity, interleaved by a
+    /// reshape and a transpose (the sub-pixel form): the same values (to float rounding), and
+    /// tract runs Conv 3.5× faster than ConvTranspose at large grids
+    /// (`scripts/tract_layer_repro.sh`). Output voxel `2i + a` (per axis) reads inputs `i − 1, i`
+    /// with kernel taps 3, 1 for `a = 0` and inputs `i, i + 1` with taps 2, 0 for `a = 1`.
+    fn transposed_as_convs(&mut self, name: &str, x: &str, dims: &[usize], w: &[f32], bias: Option<&str>, relu: bool) {
+        let (ci, co) = (dims[0], dims[1]);
+        const TAPS: [[usize; 2]; 2] = [[3, 1], [2, 0]];
+        let mut parts = Vec::new();
+        for parity in 0..8 {
+            let p = [parity >> 2, (parity >> 1) & 1, parity & 1];
+            // Conv weight [co, ci, 2, 2, 2] from the transposed kernel's taps.
+            let mut wp = vec![0.0f32; co * ci * 8];
+            for o in 0..co {
+                for i in 0..ci {
+                    for d in 0..8 {
+                        let dd = [d >> 2, (d >> 1) & 1, d & 1];
+                        let t = [0, 1, 2].map(|k| TAPS[p[k]][dd[k]]);
+                        wp[(o * ci + i) * 8 + d] = w[((i * co + o) * 4 + t[0]) * 16 + t[1] * 4 + t[2]];
+                    }
+                }
+            }
+            let part = format!("{name}.parity{}{}{}", p[0], p[1], p[2]);
+            self.tensor(&format!("{part}.weight"), &[co, ci, 2, 2, 2], &wp);
+            let weight = format!("{part}.weight");
+            let mut inputs = vec![x, weight.as_str()];
+            inputs.extend(bias);
+            let pads: Vec<i64> = p.iter().map(|&a| 1 - a as i64).chain(p.iter().map(|&a| a as i64)).collect();
+            let attrs = vec![ints("kernel_shape", &[2; 3]), ints("strides", &[1; 3]), ints("pads", &pads), int("group", 1)];
+            self.node("Conv", &part, &inputs, &part, attrs);
+            parts.push(part);
+        }
+        let refs: Vec<&str> = parts.iter().map(String::as_str).collect();
+        let n = |s: &str| format!("{name}.{s}");
+        self.node("Concat", &n("parities"), &refs, &n("parities"), vec![int("axis", 1)]);
+        // [N, 8·co, X, Y, Z] → [N, 2, 2, 2, co, X, Y, Z] → [N, co, X, 2, Y, 2, Z, 2] → [N, co, 2X, 2Y, 2Z].
+        for (k, v) in [("i0", vec![0]), ("i1", vec![1]), ("i2", vec![2]), ("i5", vec![5]), ("split", vec![2, 2, 2, co as i64])] {
+            self.tensor_i64(&n(k), &v);
+        }
+        self.tensor_i64(&n("co"), &[co as i64]);
+        self.tensor_i64(&n("two"), &[2, 2, 2]);
+        self.node("Shape", &n("shape"), &[x], &n("shape"), vec![]);
+        self.node("Slice", &n("batch"), &[&n("shape"), &n("i0"), &n("i1")], &n("batch"), vec![]);
+        self.node("Slice", &n("xyz"), &[&n("shape"), &n("i2"), &n("i5")], &n("xyz"), vec![]);
+        self.node("Concat", &n("shape8"), &[&n("batch"), &n("split"), &n("xyz")], &n("shape8"), vec![int("axis", 0)]);
+        self.node("Reshape", &n("r8"), &[&n("parities"), &n("shape8")], &n("r8"), vec![]);
+        self.node("Transpose", &n("t8"), &[&n("r8")], &n("t8"), vec![ints("perm", &[0, 4, 5, 1, 6, 2, 7, 3])]);
+        self.node("Mul", &n("xyz2"), &[&n("xyz"), &n("two")], &n("xyz2"), vec![]);
+        self.node("Concat", &n("shape5"), &[&n("batch"), &n("co"), &n("xyz2")], &n("shape5"), vec![int("axis", 0)]);
+        let out = if relu { n("pre") } else { name.to_string() };
+        self.node("Reshape", &n("r5"), &[&n("t8"), &n("shape5")], &out, vec![]);
+        if relu {
+            self.node("Relu", &n("relu"), &[&out], name, vec![]);
+        }
+    }
+
     /// Conv or ConvTranspose with an optional batch norm folded in (scale on the output-channel
     /// axis: 0 for Conv `[co, ci, k…]`, 1 for ConvTranspose `[ci, co, k…]`), then ReLU if `relu`.
     fn conv(
@@ -84,6 +151,11 @@ impl Graph {
             }
             self.tensor(&format!("{name}.bias"), &[co], &shift);
             inputs.push(format!("{name}.bias"));
+        }
+        if transpose && k == 4 {
+            let bias = bn.map(|_| format!("{name}.bias"));
+            self.transposed_as_convs(name, x, &dims, &w, bias.as_deref(), relu);
+            return name.to_string();
         }
         self.tensor(&format!("{name}.weight"), &dims, &w);
         let (stride, pad) = if k == 4 { (2, 1) } else { (1, 0) };
