@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use rayon::prelude::*;
-use sgnn_runtime::bundle::{Bundle, annotate_blended, annotate_mesh, blend_completion, complete_volume};
+use sgnn_runtime::bundle::{Bundle, annotate_blended, annotate_mesh, blend_completion, complete_parts};
 use sgnn_runtime::fusion::Integrator;
 use sgnn_runtime::geometry::{ColorCamera, UpAlignment, Vec3};
 use sgnn_runtime::scan::{ScanLayout, ScanWriter};
@@ -89,10 +89,8 @@ pub fn run(a: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         (Some(bundle), Some(model)) => {
             let spin = spinner(quiet, "completing");
             let t = Instant::now();
-            let mut done = complete_volume(bundle, &volume).context("completing the demo scan")?;
-            if let Some(rule) = a.keep.0 {
-                done.volume = rule.apply(&done.volume, &volume, &bundle.budget).context("--keep")?.0;
-            }
+            // As `complete` runs it: pruned to the rule's region, then the rule.
+            let done = complete_parts(bundle, &volume, None, a.keep.0.as_ref()).context("completing the demo scan")?.completion;
             let seconds = t.elapsed().as_secs_f64();
             spin.finish_and_clear();
             if let Some(p) = &a.input_mesh {
