@@ -206,7 +206,16 @@ fn merge(input: &TsdfVolume, parts: Vec<Completion>) -> Result<Completion, Compl
     for p in parts {
         input_sites += p.input_sites;
         for b in p.volume.blocks() {
-            volume.insert_block(b).map_err(range)?;
+            if volume.block(b.coord).is_none() {
+                volume.insert_block(b).map_err(range)?;
+                continue;
+            }
+            // Two parts' grids are disjoint but may meet inside one 8³ block: voxel by voxel.
+            for i in 0..BLOCK_VOXELS {
+                if let Some((sdf, weight)) = b.sample(i) {
+                    volume.set_fused(voxel_of(b.coord, i), sdf, weight).map_err(range)?;
+                }
+            }
         }
         let shift = [0, 1, 2].map(|k| p.origin[k] - lo[k]);
         let moved = |c: &Coord, s: i32| Coord::new(0, c.x + shift[0] / s, c.y + shift[1] / s, c.z + shift[2] / s);
@@ -243,4 +252,41 @@ fn merge(input: &TsdfVolume, parts: Vec<Completion>) -> Result<Completion, Compl
         result.surface = Some((set(surface, 1)?, surface_sdf));
     }
     Ok(Completion { volume, origin: lo, dims, input_sites, result })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fusion::VoxelGrid;
+    use crate::geometry::UpAlignment;
+
+    fn part(origin: [i32; 3], voxels: &[[i32; 3]]) -> Completion {
+        let mut volume = TsdfVolume::new(VoxelGrid { voxel_size: 0.04, alignment: UpAlignment::NONE }, 3.0);
+        for (k, &v) in voxels.iter().enumerate() {
+            volume.set_fused(v, k as f32 * 0.1, 1.0).expect("in range");
+        }
+        Completion { volume, origin, dims: [8; 3], input_sites: voxels.len(), result: PlanResult::default() }
+    }
+
+    #[test]
+    fn parts_meeting_inside_a_block_keep_every_voxel() {
+        // Two parts whose voxels share the 8³ block at the origin (x 0..3 and x 4..7).
+        let a = part([0, 0, 0], &[[1, 1, 1], [3, 2, 1]]);
+        let b = part([4, 0, 0], &[[4, 1, 1], [6, 5, 2]]);
+        let input = TsdfVolume::new(*a.volume.grid(), 3.0);
+        let merged = merge(&input, vec![a.clone(), b.clone()]).expect("merge");
+        let mut want: Vec<[i32; 3]> = a.volume.observed_voxels();
+        want.extend(b.volume.observed_voxels());
+        want.sort_unstable();
+        let mut got = merged.volume.observed_voxels();
+        got.sort_unstable();
+        assert_eq!(got, want, "no voxel of either part lost");
+        for v in a.volume.observed_voxels() {
+            assert_eq!(merged.volume.get(v), a.volume.get(v));
+        }
+        for v in b.volume.observed_voxels() {
+            assert_eq!(merged.volume.get(v), b.volume.get(v));
+        }
+        assert_eq!((merged.origin, merged.input_sites), ([0, 0, 0], 4));
+    }
 }
