@@ -460,3 +460,33 @@ fn the_learning_rate_decays_along_a_half_cosine() {
     assert!(!TrainConfig { seed: 1, ..shorter.clone() }.continues(&c, 100));
     assert!(c.continues(&c, 5000), "the same configuration always continues");
 }
+
+#[test]
+fn every_validated_model_is_kept_for_choosing_the_shipped_step() {
+    let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-validated", std::process::id())));
+    let config = TrainConfig { validate_every: 4, validation_crops: 2, checkpoint_every: 4, ..tiny() };
+    let source = DataSource {
+        path: "here".into(),
+        kind: "pair".into(),
+        room_generator_version: None,
+        train_scenes: 1,
+        val_scenes: 1,
+        fingerprint: "00000000000000aa".into(),
+    };
+    let s = scene(&dir.0);
+    let data = TrainingData { train: vec![s.clone()], val: vec![s], sources: vec![source] };
+    let run = dir.0.join("run");
+    train(&config, &data, &run, &TrainOptions::default(), &indicatif::ProgressBar::hidden()).expect("run");
+    for step in [4, 8] {
+        let v = run.join(format!("validated/step-{step:07}"));
+        let c = run.join(format!("checkpoints/step-{step:07}"));
+        // The validated model is the checkpoint's model of the same step, byte for byte.
+        assert_eq!(
+            std::fs::read(v.join("model.bpk")).expect("validated"),
+            std::fs::read(c.join("model.bpk")).expect("checkpoint")
+        );
+        let (_, _, state, _) = sgnn::export::load_trained(&v).expect("a validated model exports");
+        assert_eq!(state.step, step);
+    }
+    assert_eq!(read_metrics(&run).iter().filter(|m| m.kind == "val").count(), 2);
+}

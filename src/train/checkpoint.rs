@@ -103,6 +103,27 @@ pub fn save_checkpoint(
     Ok(final_dir)
 }
 
+/// Keeps the model validated at `state.step` as `run/validated/step-N` (`model.bpk`,
+/// `state.json`; no optimizer), so that the step to ship can be chosen on the validation split
+/// afterwards (`sgnn export RUN/validated/step-N`); written atomically, never pruned.
+pub fn save_validated(run: &Path, model: &Sgnn, state: &CheckpointState) -> Result<PathBuf, CheckpointError> {
+    let dir = run.join("validated");
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let final_dir = dir.join(format!("step-{:07}", state.step));
+    let tmp = sgnn_runtime::temporary_dir(&final_dir).map_err(io(&final_dir))?;
+    let p = tmp.join("model.bpk");
+    let bytes = model
+        .clone()
+        .into_record()
+        .into_bytes()
+        .map_err(|e| CheckpointError::Record { path: p.clone(), message: e.to_string() })?;
+    std::fs::write(&p, &bytes[..]).map_err(io(&p))?;
+    let p = tmp.join("state.json");
+    std::fs::write(&p, serde_json::to_string_pretty(state).unwrap_or_default()).map_err(io(&p))?;
+    sgnn_runtime::replace_dir(&tmp, &final_dir).map_err(io(&final_dir))?;
+    Ok(final_dir)
+}
+
 /// The newest checkpoint of `run`, if any.
 pub fn latest_checkpoint(run: &Path) -> Result<Option<PathBuf>, CheckpointError> {
     let p = run.join("latest.json");

@@ -10,7 +10,9 @@ mod train_config;
 mod trainer;
 mod training_data;
 
-pub use checkpoint::{CheckpointError, CheckpointState, checkpoint_step, latest_checkpoint, load_checkpoint, save_checkpoint};
+pub use checkpoint::{
+    CheckpointError, CheckpointState, checkpoint_step, latest_checkpoint, load_checkpoint, save_checkpoint, save_validated,
+};
 pub use data_source::DataSource;
 pub use loss::{Losses, bce_with_logits, log_transform, sgnn_losses};
 pub use loss_plot::{render_curves, write_curves};

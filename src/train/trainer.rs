@@ -14,7 +14,7 @@ use sgnn_runtime::sparse::{CoordError, KernelMapCache};
 
 use super::{
     CheckpointError, CheckpointState, Losses, TrainConfig, checkpoint_step, latest_checkpoint, load_checkpoint, save_checkpoint,
-    sgnn_losses,
+    save_validated, sgnn_losses,
 };
 use crate::data::{Batch, CropSampler};
 use crate::model::Sgnn;
@@ -285,6 +285,7 @@ pub fn train(
         {
             let vl = validate(&model, val, &weights, sdf_terms, state.step)?;
             writeln!(metrics, "{}", serde_json::to_string(&vl).unwrap_or_default()).map_err(io(&metrics_path))?;
+            save_validated(run, &model, &state)?;
         }
         if state.step.is_multiple_of(config.checkpoint_every) || state.step == end {
             metrics.sync_data().map_err(io(&metrics_path))?;
