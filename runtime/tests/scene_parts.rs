@@ -62,22 +62,27 @@ fn surfaces_far_apart_split_into_parts_and_near_ones_do_not() {
     assert!(split_parts(&far, PART_GAP_M, 32).is_none(), "a chain of surfaces closer than the gap is one part");
 }
 
-/// `v` moved by `offset` voxels (a multiple of the block size), value for value.
-fn moved(v: &TsdfVolume, offset: [i32; 3]) -> TsdfVolume {
-    let mut out = TsdfVolume::new(*v.grid(), v.truncation());
-    for p in v.observed_voxels() {
+/// Adds every voxel of `src` (distances and free space), moved by `offset` voxels, to `dst`.
+fn add_moved(dst: &mut TsdfVolume, src: &TsdfVolume, offset: [i32; 3]) {
+    for p in src.observed_voxels() {
         let q = [0, 1, 2].map(|k| p[k] + offset[k]);
-        match v.get(p) {
-            VoxelValue::Fused { sdf, weight } => out.set_fused(q, sdf, weight).expect("in range"),
+        match src.get(p) {
+            VoxelValue::Fused { sdf, weight } => dst.set_fused(q, sdf, weight).expect("in range"),
             VoxelValue::Free => {
                 let (b, i) = split_voxel(q);
                 let mut m = [0u64; 8];
                 m[i >> 6] |= 1 << (i & 63);
-                out.set_free_mask(b, m).expect("in range");
+                dst.set_free_mask(b, m).expect("in range");
             }
             VoxelValue::Unobserved => {}
         }
     }
+}
+
+/// `v` moved by `offset` voxels, value for value.
+fn moved(v: &TsdfVolume, offset: [i32; 3]) -> TsdfVolume {
+    let mut out = TsdfVolume::new(*v.grid(), v.truncation());
+    add_moved(&mut out, v, offset);
     out
 }
 
@@ -91,20 +96,8 @@ fn two_copies_far_apart_complete_exactly_as_one_does() {
     let step = bundle.size_multiple().max(BLOCK_SIZE as usize) as i32;
     let up = |v: i32| (v + step - 1) / step * step;
     let offset = [up(160), up(16), 0];
-    let copy = moved(&one, offset);
     let mut two = moved(&one, [0; 3]);
-    for p in copy.observed_voxels() {
-        match copy.get(p) {
-            VoxelValue::Fused { sdf, weight } => two.set_fused(p, sdf, weight).expect("in range"),
-            VoxelValue::Free => {
-                let (b, i) = split_voxel(p);
-                let mut m = [0u64; 8];
-                m[i >> 6] |= 1 << (i & 63);
-                two.set_free_mask(b, m).expect("in range");
-            }
-            VoxelValue::Unobserved => {}
-        }
-    }
+    add_moved(&mut two, &one, offset);
     assert_eq!(split_parts(&two, PART_GAP_M, bundle.size_multiple()).map(|p| p.len()), Some(2), "two parts");
     let rule = CompletionRule::parse("gap:4").expect("rule");
     for rule in [None, rule.as_ref()] {

@@ -173,27 +173,10 @@ impl CompletionRule {
     ) -> Result<Vec<bool>, CompletionRuleError> {
         let tests = self.tests(input.grid().voxel_size)?;
         let grid = BoxGrid { lo, dims };
-        budget.check(
-            format!("the completion rule's sweeps over {:?} voxels", grid.dims),
-            crate::MemoryBudget::bytes_of(grid.len() as u64, RULE_BYTES_PER_VOXEL),
-            "crop the scene, raise --max-memory, or keep all the network predicts (--keep all)",
-        )?;
+        grid.check_budget(budget)?;
         let states = grid.states(input);
-        let mut kept: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
-        let mut pass_all = vec![true; grid.len()];
-        for (kind, limit) in tests {
-            let pass = match kind {
-                RuleKind::Gap => bridged(&states, &grid, limit),
-                RuleKind::Reach => reachable(&states, &grid, limit),
-            };
-            for (k, p) in pass_all.iter_mut().zip(pass) {
-                *k &= p;
-            }
-        }
-        for (k, p) in kept.iter_mut().zip(pass_all) {
-            *k |= p;
-        }
-        Ok(kept)
+        let pass = passes(&tests, &states, &grid);
+        Ok(states.iter().zip(pass).map(|(&s, p)| s != UNOBSERVED || p).collect())
     }
 
     /// `prediction` with every voxel removed that the input did not observe and the rule does
@@ -222,22 +205,9 @@ impl CompletionRule {
             return Ok((prediction.clone(), stats));
         }
         let grid = BoxGrid::around(predicted.iter().map(|p| p.0));
-        budget.check(
-            format!("the completion rule's sweeps over {:?} voxels", grid.dims),
-            crate::MemoryBudget::bytes_of(grid.len() as u64, RULE_BYTES_PER_VOXEL),
-            "crop the scene, raise --max-memory, or keep all the network predicts (--keep all)",
-        )?;
+        grid.check_budget(budget)?;
         let states = grid.states(input);
-        let mut kept = vec![true; grid.len()];
-        for (kind, limit) in tests {
-            let pass = match kind {
-                RuleKind::Gap => bridged(&states, &grid, limit),
-                RuleKind::Reach => reachable(&states, &grid, limit),
-            };
-            for (k, p) in kept.iter_mut().zip(pass) {
-                *k &= p;
-            }
-        }
+        let kept = passes(&tests, &states, &grid);
         // A kept completion voxel's surface must stay closed: a removed voxel next to a kept
         // completion voxel of the other sign (a zero crossing between them) is kept too, so the
         // rule trims at most one voxel past the surfaces it keeps instead of opening them (the
@@ -260,6 +230,21 @@ impl CompletionRule {
         }
         Ok((out, stats))
     }
+}
+
+/// Per voxel of `grid`, true if it passes every one of `tests`.
+fn passes(tests: &[(RuleKind, f32)], states: &[u8], grid: &BoxGrid) -> Vec<bool> {
+    let mut kept = vec![true; grid.len()];
+    for &(kind, limit) in tests {
+        let pass = match kind {
+            RuleKind::Gap => bridged(states, grid, limit),
+            RuleKind::Reach => reachable(states, grid, limit),
+        };
+        for (k, p) in kept.iter_mut().zip(pass) {
+            *k &= p;
+        }
+    }
+    kept
 }
 
 /// Steps along `d` that fit in `limit` voxels.
@@ -387,6 +372,16 @@ impl BoxGrid {
 
     fn len(&self) -> usize {
         self.dims.iter().product()
+    }
+
+    /// The sweeps' memory over this box, checked against `budget` before it is taken.
+    fn check_budget(&self, budget: &crate::MemoryBudget) -> Result<(), CompletionRuleError> {
+        budget.check(
+            format!("the completion rule's sweeps over {:?} voxels", self.dims),
+            crate::MemoryBudget::bytes_of(self.len() as u64, RULE_BYTES_PER_VOXEL),
+            "crop the scene, raise --max-memory, or keep all the network predicts (--keep all)",
+        )?;
+        Ok(())
     }
 
     fn index(&self, v: [i32; 3]) -> usize {
