@@ -206,6 +206,14 @@ fn invention_metrics_have_the_known_values() {
         assert!((m.regions[r].area_share - third).abs() < 1e-9, "region {r}: {m:?}");
         assert_eq!(m.regions[r].precision_2, Some(precision), "region {r}");
     }
+    // Recall by where the GT lies: with the three planes as the GT, a prediction of the floor and
+    // the unseen top plane recovers the input-observed and neither thirds, not the target's.
+    let m = invention_metrics(&merged(&[floor.clone(), square(1.0, 20)]), &far, &floor, &input, &target).expect("non-empty");
+    for (r, recall) in [(0, 1.0), (1, 0.0), (2, 1.0)] {
+        assert!((m.truth_regions[r].area_share - third).abs() < 1e-9, "GT region {r}: {m:?}");
+        assert_eq!(m.truth_regions[r].recall_1, Some(recall), "GT region {r}");
+    }
+    assert!((m.recall_1 - 2.0 * third).abs() < 1e-9, "{m:?}");
     // The same surface has no ground truth to check against on a real pair: the target saw the
     // plane at 10 voxels as free (contradicted) and never saw the one at 20 (unverifiable).
     let a = scan_agreement(&far, &floor, &floor, &target).expect("non-empty");

@@ -350,6 +350,7 @@ pub fn summary_table(scenes: &[SceneEval], kind: &str) -> String {
         out.push('\n');
     }
     out.push_str(&invention_table(&scenes));
+    out.push_str(&recovery_table(&scenes));
     out.push_str(&agreement_table(&scenes));
     out
 }
@@ -398,6 +399,34 @@ fn invention_table(scenes: &[&SceneEval]) -> String {
             region(1),
             region(2),
         ));
+    }
+    t.push('\n');
+    t
+}
+
+/// Where the recovered GT surface lies (area-weighted means over scenes): what a method brings
+/// back of the part the input observed, the part only the target saw and the part no scan saw.
+fn recovery_table(scenes: &[&SceneEval]) -> String {
+    let ms = methods_of(scenes, |s| &s.invention);
+    // Summaries of older runs carry no GT regions (all shares zero): leave the table out.
+    let any = scenes.iter().any(|s| s.invention.values().any(|i| i.truth_regions.iter().any(|r| r.area_share > 0.0)));
+    if ms.is_empty() || !any {
+        return String::new();
+    }
+    let share =
+        |r: usize| percent(mean(scenes.iter().map(|s| s.invention.values().next().map(|i| i.truth_regions[r].area_share))));
+    let mut t = format!(
+        "GT surface recovered (≤ 1 voxel) by where the GT surface lies (area-weighted; regions as above; the GT's own \
+         area shares: input observed {}, target only {}, neither {})\n\n\
+         | method | all | input observed | target only | neither |\n|---|---|---|---|---|\n",
+        share(0),
+        share(1),
+        share(2)
+    );
+    for m in ms {
+        let col = |f: &dyn Fn(&InventionMetrics) -> Option<f64>| mean(scenes.iter().map(|s| s.invention.get(&m).and_then(f)));
+        let region = |r: usize| cell(col(&|i| i.truth_regions[r].recall_1));
+        t.push_str(&format!("| {m} | {} | {} | {} | {} |\n", cell(col(&|i| Some(i.recall_1))), region(0), region(1), region(2)));
     }
     t.push('\n');
     t

@@ -57,6 +57,17 @@ pub struct RegionShare {
     pub precision_2: Option<f64>,
 }
 
+/// Per region of the ground-truth surface: its share of the GT area and how much of it the
+/// evaluated surface recovers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RegionRecall {
+    /// Share of the GT surface area in this region.
+    pub area_share: f64,
+    /// Of the GT surface in this region, the share within 1 voxel of the evaluated surface
+    /// (`None` if the region holds no GT surface).
+    pub recall_1: Option<f64>,
+}
+
 /// Invention against a ground-truth surface (synthetic rooms; real scenes with a GT mesh).
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct InventionMetrics {
@@ -81,6 +92,11 @@ pub struct InventionMetrics {
     pub completion_precision: Option<f64>,
     /// Split by where the evaluated surface lies: input observed, target only, neither.
     pub regions: [RegionShare; 3],
+    /// Recall split by where the GT surface lies (same regions): which of the true surface a
+    /// method recovers, the observed part or the part no scan saw. Absent in summaries written
+    /// before it existed.
+    #[serde(default)]
+    pub truth_regions: [RegionRecall; 3],
 }
 
 /// Agreement of a completed surface with the scans, without ground truth (real pairs).
@@ -169,6 +185,12 @@ pub fn invention_metrics(
         let within = |t: f64| (area_share > 0.0).then(|| pred.share(|i| region[i] == r && to_gt[i] <= t) / area_share);
         RegionShare { area_share, precision_1: within(1.0), precision_2: within(2.0) }
     });
+    let truth_region: Vec<Region> = truth.points.iter().map(|&p| Region::of(p, input, target)).collect();
+    let truth_regions = [Region::InputObserved, Region::TargetOnly, Region::Neither].map(|r| {
+        let area_share = truth.share(|i| truth_region[i] == r);
+        let recall_1 = (area_share > 0.0).then(|| truth.share(|i| truth_region[i] == r && gt_to_pred[i] <= 1.0) / area_share);
+        RegionRecall { area_share, recall_1 }
+    });
     Some(InventionMetrics {
         area_m2: pred.total,
         invented_1,
@@ -180,6 +202,7 @@ pub fn invention_metrics(
         completed_share,
         completion_precision,
         regions,
+        truth_regions,
     })
 }
 

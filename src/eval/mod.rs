@@ -11,6 +11,8 @@ mod surface_metrics;
 pub use calibration::{CalibrateError, Calibration, Objective, ThresholdResult, calibrate, calibration_table, threshold_result};
 pub use distance_metrics::{DistanceMetrics, Reference, distance_metrics, unsigned_distance};
 pub use evaluation::{Completer, EvalError, SceneData, SceneEval, evaluate_scene, summary_table};
-pub use invention_metrics::{InventionMetrics, Region, RegionShare, ScanAgreement, invention_metrics, scan_agreement};
+pub use invention_metrics::{
+    InventionMetrics, Region, RegionRecall, RegionShare, ScanAgreement, invention_metrics, scan_agreement,
+};
 pub use poisson_baseline::PoissonBaseline;
 pub use surface_metrics::{MAX_DISTANCE_VOXELS, SurfaceMetrics, surface_metrics};

@@ -19,7 +19,9 @@
 //!   not reachable, since every line from it to the room crosses the surface; an unseen room
 //!   corner or the floor under a table is.
 //!
-//! A rule is one test or both (`gap:4,reach:1`: a voxel is kept if it passes each). The rules
+//! A rule is one test or both: `gap:4,reach:1` keeps a voxel if it passes each, `gap:4|reach:0.25`
+//! if it passes either (the gap rule's fills plus a short reach past what the cameras saw as
+//! empty). The rules
 //! only remove, and only in unobserved space; they are switchable
 //! (`sgnn-infer complete --keep`), and `sgnn eval --rule` measures them beside the raw network.
 //!
@@ -59,7 +61,7 @@ pub const MAX_RULE_VOXELS: f32 = 4096.0;
 #[derive(Debug, thiserror::Error)]
 pub enum CompletionRuleError {
     /// The text is not a rule.
-    #[error("expected `all`, `gap:METRES` or `reach:METRES`, got `{0}`")]
+    #[error("expected `all`, `gap:METRES`, `reach:METRES`, or both joined by `,` (pass both) or `|` (pass either), got `{0}`")]
     Parse(String),
     /// The distance is not a usable length.
     #[error("the rule's distance must be a positive length of 1 to {MAX_RULE_VOXELS} voxels, got {0} voxels")]
@@ -90,21 +92,24 @@ pub enum RuleKind {
     Reach,
 }
 
-/// A rule: one test or both (a voxel is kept if it passes every test given), with distances in
-/// metres.
+/// A rule: one test or both, with distances in metres. With both, a voxel is kept if it passes
+/// every test (`any: false`, written `gap:M,reach:R`) or at least one (`any: true`,
+/// `gap:M|reach:R`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CompletionRule {
     /// The gap test's distance, metres.
     pub gap_m: Option<f32>,
     /// The reach test's distance, metres.
     pub reach_m: Option<f32>,
+    /// Keep a voxel that passes any of the tests instead of all of them.
+    pub any: bool,
 }
 
 impl std::fmt::Display for CompletionRule {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let parts: Vec<String> =
             [("gap", self.gap_m), ("reach", self.reach_m)].iter().filter_map(|(k, m)| m.map(|m| format!("{k}:{m}"))).collect();
-        f.write_str(&parts.join(","))
+        f.write_str(&parts.join(if self.any { "|" } else { "," }))
     }
 }
 
@@ -112,19 +117,24 @@ impl CompletionRule {
     /// One test.
     pub fn single(kind: RuleKind, metres: f32) -> CompletionRule {
         match kind {
-            RuleKind::Gap => CompletionRule { gap_m: Some(metres), reach_m: None },
-            RuleKind::Reach => CompletionRule { gap_m: None, reach_m: Some(metres) },
+            RuleKind::Gap => CompletionRule { gap_m: Some(metres), reach_m: None, any: false },
+            RuleKind::Reach => CompletionRule { gap_m: None, reach_m: Some(metres), any: false },
         }
     }
 
-    /// Parses `gap:M`, `reach:M` or both, comma-separated (metres); `all` (no rule) is `None`.
+    /// Parses `gap:M`, `reach:M` or both (metres), joined by `,` (pass both) or `|` (pass
+    /// either); `all` (no rule) is `None`.
     pub fn parse(text: &str) -> Result<Option<CompletionRule>, CompletionRuleError> {
         if text == "all" {
             return Ok(None);
         }
         let bad = || CompletionRuleError::Parse(text.into());
-        let mut rule = CompletionRule { gap_m: None, reach_m: None };
-        for part in text.split(',') {
+        let any = text.contains('|');
+        if any && text.contains(',') {
+            return Err(bad());
+        }
+        let mut rule = CompletionRule { gap_m: None, reach_m: None, any };
+        for part in text.split(if any { '|' } else { ',' }) {
             let (k, m) = part.split_once(':').ok_or_else(bad)?;
             let metres: f32 = m.parse().map_err(|_| bad())?;
             if !(metres.is_finite() && metres > 0.0) {
@@ -175,7 +185,7 @@ impl CompletionRule {
         let grid = BoxGrid { lo, dims };
         grid.check_budget(budget)?;
         let states = grid.states(input);
-        let pass = passes(&tests, &states, &grid);
+        let pass = passes(&tests, self.any, &states, &grid);
         Ok(states.iter().zip(pass).map(|(&s, p)| s != UNOBSERVED || p).collect())
     }
 
@@ -207,7 +217,7 @@ impl CompletionRule {
         let grid = BoxGrid::around(predicted.iter().map(|p| p.0));
         grid.check_budget(budget)?;
         let states = grid.states(input);
-        let kept = passes(&tests, &states, &grid);
+        let kept = passes(&tests, self.any, &states, &grid);
         // A kept completion voxel's surface must stay closed: a removed voxel next to a kept
         // completion voxel of the other sign (a zero crossing between them) is kept too, so the
         // rule trims at most one voxel past the surfaces it keeps instead of opening them (the
@@ -232,16 +242,16 @@ impl CompletionRule {
     }
 }
 
-/// Per voxel of `grid`, true if it passes every one of `tests`.
-fn passes(tests: &[(RuleKind, f32)], states: &[u8], grid: &BoxGrid) -> Vec<bool> {
-    let mut kept = vec![true; grid.len()];
+/// Per voxel of `grid`, true if it passes every one of `tests` (`any`: at least one).
+fn passes(tests: &[(RuleKind, f32)], any: bool, states: &[u8], grid: &BoxGrid) -> Vec<bool> {
+    let mut kept = vec![!any; grid.len()];
     for &(kind, limit) in tests {
         let pass = match kind {
             RuleKind::Gap => bridged(states, grid, limit),
             RuleKind::Reach => reachable(states, grid, limit),
         };
         for (k, p) in kept.iter_mut().zip(pass) {
-            *k &= p;
+            *k = if any { *k | p } else { *k & p };
         }
     }
     kept
@@ -467,9 +477,14 @@ mod tests {
                         }
                     })
                 };
+                let (gap, reach) =
+                    (rule.gap_m.map(|m| passes(RuleKind::Gap, m / vs)), rule.reach_m.map(|m| passes(RuleKind::Reach, m / vs)));
                 input.get(v) != VoxelValue::Unobserved
-                    || (rule.gap_m.is_none_or(|m| passes(RuleKind::Gap, m / vs))
-                        && rule.reach_m.is_none_or(|m| passes(RuleKind::Reach, m / vs)))
+                    || if rule.any {
+                        gap.unwrap_or(false) || reach.unwrap_or(false)
+                    } else {
+                        gap.unwrap_or(true) && reach.unwrap_or(true)
+                    }
             })
             .collect();
         // Then the voxels that close a kept completion voxel's surface.
@@ -498,7 +513,7 @@ mod tests {
     #[test]
     fn sweeps_match_the_voxel_by_voxel_walk() {
         let mut rng = crate::rng::SplitMix64::new(7);
-        let (mut removed, mut kept_unobserved) = ([0; 3], [0; 3]);
+        let (mut removed, mut kept_unobserved) = ([0; 4], [0; 4]);
         for case in 0..16 {
             let (mut input, mut pred) = (volume(), volume());
             let size = 6 + (case % 5) as i32 * 3;
@@ -522,8 +537,9 @@ mod tests {
                 }
             }
             let (g, r) = (rule(RuleKind::Gap, 1.5 + case as f32 * 0.7), rule(RuleKind::Reach, 1.2 + case as f32 * 0.5));
-            let both = CompletionRule { gap_m: g.gap_m, reach_m: r.reach_m };
-            for (k, rule) in [g, r, both].into_iter().enumerate() {
+            let both = CompletionRule { gap_m: g.gap_m, reach_m: r.reach_m, any: false };
+            let either = CompletionRule { any: true, ..both };
+            for (k, rule) in [g, r, both, either].into_iter().enumerate() {
                 let (kept, stats) = rule.apply(&pred, &input, &Default::default()).unwrap();
                 let want = reference(&rule, &pred, &input);
                 assert_eq!(kept.observed_voxels(), want, "case {case} {rule}");
@@ -611,7 +627,23 @@ mod tests {
         assert_eq!(CompletionRule::parse("gap:2").unwrap(), Some(CompletionRule::single(RuleKind::Gap, 2.0)));
         assert_eq!(CompletionRule::parse("gap:4,reach:1").unwrap().map(|r| r.to_string()), Some("gap:4,reach:1".into()));
         assert_eq!(CompletionRule::parse("reach:0.5").unwrap().map(|r| r.to_string()), Some("reach:0.5".into()));
-        for bad in ["", "gap", "gap:", "gap:-1", "gap:nan", "gap:inf", "hull:2", "reach:x", "gap:1,gap:2", "gap:1,"] {
+        let either = CompletionRule::parse("gap:4|reach:0.25").unwrap().expect("a rule");
+        assert!(either.any && either.to_string() == "gap:4|reach:0.25", "{either:?}");
+        for bad in [
+            "",
+            "gap",
+            "gap:",
+            "gap:-1",
+            "gap:nan",
+            "gap:inf",
+            "hull:2",
+            "reach:x",
+            "gap:1,gap:2",
+            "gap:1,",
+            "gap:1|gap:2",
+            "gap:1,reach:1|reach:2",
+            "gap:1|",
+        ] {
             assert!(CompletionRule::parse(bad).is_err(), "{bad}");
         }
         let (input, pred) = floor_scene();

@@ -103,7 +103,8 @@ pub struct CompleteArgs {
     /// the network that keeps only what fills what the cameras missed: `gap:M` (unobserved
     /// space between two observations at most M metres apart along a line) or `reach:M`
     /// (unobserved space within M metres of seen free space with nothing observed in between),
-    /// or both, comma-separated. Both drop geometry past walls and behind observed surfaces; the
+    /// or both: `gap:M,reach:R` keeps what passes each, `gap:M|reach:R` what passes either
+    /// (quote it in a shell). Both drop geometry past walls and behind observed surfaces; the
     /// network then skips what the rule would remove (every level is pruned to its region).
     #[arg(long, value_name = "RULE", default_value = DEFAULT_KEEP, value_parser = parse_keep)]
     pub keep: KeepArg,
