@@ -32,7 +32,7 @@ for step in "$@"; do
   echo "$name evaluated ($(grep -o '[0-9]* scenes in [0-9.]* s' "$out/$name/eval/summary.md" | head -1))"
 done
 python3 - "$run" "$out" "$@" <<'PY' > "$out/choose_step.md.tmp"
-import json, sys
+import json, re, sys
 run, out, steps = sys.argv[1], sys.argv[2], [int(s) for s in sys.argv[3:]]
 val_loss = {}
 with open(f"{run}/metrics.jsonl") as f:
@@ -52,7 +52,7 @@ def table(md, heading_start):
                     if header is not None:
                         break
                     continue
-                cells = [c.strip() for c in row.strip("|").split("|")]
+                cells = [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", row.strip().strip("|"))]
                 if header is None:
                     header = cells
                 elif not set(cells[0]) <= set("-: "):

@@ -11,9 +11,16 @@ Cells are copied as printed by `sgnn eval`; a column whose header differs betwee
 summaries is an error (the evaluations would not be comparable).
 """
 import argparse
+import re
 import sys
 
 BASELINES = ("input", "target", "poisson")
+
+
+def cells_of(row):
+    """The cells of a Markdown table row; `\\|` inside a cell (a rule such as gap:4|reach:0.25)
+    is not a separator."""
+    return [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", row.strip().strip("|"))]
 
 
 def parse(path):
@@ -27,11 +34,11 @@ def parse(path):
             section = line[4:].split("(")[0].strip()
             sections[section] = []
         elif line.startswith("|") and section is not None:
-            header = [c.strip() for c in line.strip("|").split("|")]
+            header = cells_of(line)
             rows = {}
             i += 2  # the header's separator row
             while i < len(lines) and lines[i].startswith("|"):
-                cells = [c.strip() for c in lines[i].strip("|").split("|")]
+                cells = cells_of(lines[i])
                 rows[cells[0]] = cells[1:]
                 i += 1
             sections[section].append((title, header, rows))

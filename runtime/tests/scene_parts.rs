@@ -2,7 +2,7 @@
 //! split on analytic volumes, and the completion of two copies of the golden input far apart
 //! against the completion of one.
 
-use sgnn_runtime::bundle::{Bundle, CompletionRule, PART_GAP_M, complete_parts, complete_volume, split_parts};
+use sgnn_runtime::bundle::{Bundle, CompletionRule, DEFAULT_RULE, PART_GAP_M, complete_parts, complete_volume, split_parts};
 use sgnn_runtime::fusion::{BLOCK_SIZE, TsdfVolume, VoxelGrid, VoxelValue, split_voxel};
 use sgnn_runtime::geometry::UpAlignment;
 use sgnn_runtime::tsdf::read_tsdf;
@@ -99,7 +99,7 @@ fn two_copies_far_apart_complete_exactly_as_one_does() {
     let mut two = moved(&one, [0; 3]);
     add_moved(&mut two, &one, offset);
     assert_eq!(split_parts(&two, PART_GAP_M, bundle.size_multiple()).map(|p| p.len()), Some(2), "two parts");
-    let rule = CompletionRule::parse("gap:4").expect("rule");
+    let rule = CompletionRule::parse(DEFAULT_RULE).expect("rule");
     for rule in [None, rule.as_ref()] {
         // One copy alone (one part: as `complete` runs it, pruned to the rule's region if any).
         let alone = complete_parts(&bundle, &one, None, rule).expect("one copy");
@@ -163,7 +163,7 @@ fn two_copies_far_apart_complete_exactly_as_one_does() {
 
     // Chunked, part by part: the same voxels as whole-part runs (chunks reproduce them to ±3),
     // with and without pruning to the rule's region (chunks look the mask up at their origin).
-    let rule = CompletionRule::parse("gap:4").expect("rule");
+    let rule = CompletionRule::parse(DEFAULT_RULE).expect("rule");
     for rule in [None, rule.as_ref()] {
         let chunked = complete_parts(&bundle, &two, Some(4 * bundle.size_multiple()), rule).expect("chunked");
         let whole = complete_parts(&bundle, &two, None, rule).expect("whole");

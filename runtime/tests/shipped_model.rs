@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use sgnn_runtime::bundle::{Bundle, CompletionRule, blend_completion, complete_parts, complete_volume};
+use sgnn_runtime::bundle::{Bundle, CompletionRule, DEFAULT_RULE, blend_completion, complete_parts, complete_volume};
 use sgnn_runtime::fusion::{FusionParams, Integrator, TsdfVolume};
 use sgnn_runtime::geometry::{UpAlignment, Vec3};
 use sgnn_runtime::mesh::marching_cubes;
@@ -138,16 +138,16 @@ fn the_shipped_model_completes_the_demo_room() {
     assert!(cov_out >= cov_in + 0.15 && cov_out > 0.85, "the model fills the floor: {cov_in:.3} → {cov_out:.3}");
     assert!(keep > 0.85, "the model keeps what the scan observed: {keep:.3} of its surface");
     assert!(prec_out > 0.85, "what the model predicts inside the room lies on true surfaces: {prec_out:.3}");
-    // What `complete` writes by default (the gap rule, then the scan's own values where it
+    // What `complete` writes by default (the default rule, then the scan's own values where it
     // observed): the floor hole stays filled, and nothing lies outside the room.
-    let rule = CompletionRule::parse("gap:4").expect("rule").expect("a rule");
+    let rule = CompletionRule::parse(DEFAULT_RULE).expect("rule").expect("a rule");
     let (kept_volume, stats) = rule.apply(&done.volume, &input, &bundle.budget).expect("rule");
     let mut written = input.clone();
     blend_completion(&mut written, &kept_volume, &input).expect("blend");
     let (out_raw, out_kept) = (outside_share(&done.volume), outside_share(&written));
     let cov_kept = floor_coverage(&written);
     println!(
-        "gap:4 removed {} of {} predicted voxels in unobserved space; blended: open floor covered {cov_kept:.3}; mesh vertices outside the room {out_raw:.4} (raw) → {out_kept:.4}",
+        "{DEFAULT_RULE} removed {} of {} predicted voxels in unobserved space; blended: open floor covered {cov_kept:.3}; mesh vertices outside the room {out_raw:.4} (raw) → {out_kept:.4}",
         stats.removed, stats.unobserved_predicted
     );
     assert!(cov_kept >= cov_out - 0.02, "the rule keeps the filled floor: {cov_out:.3} → {cov_kept:.3}");

@@ -312,9 +312,10 @@ pub fn summary_table(scenes: &[SceneEval], kind: &str) -> String {
             "ℓ1 against the {title} (voxel units, truncation 3; lower is better)\n\n| method | entire | unobserved | near {near} | near predicted | near input |\n|---|---|---|---|---|---|\n"
         );
         for m in ms {
+            let name = table_cell(&m);
             let col = |f: &dyn Fn(&DistanceMetrics) -> Option<f64>| mean(scenes.iter().map(|s| get(s).get(&m).and_then(f)));
             t.push_str(&format!(
-                "| {m} | {} | {} | {} | {} | {} |\n",
+                "| {name} | {} | {} | {} | {} | {} |\n",
                 cell(col(&|d| d.entire)),
                 cell(col(&|d| d.unobserved)),
                 cell(col(&|d| d.near_reference)),
@@ -336,9 +337,10 @@ pub fn summary_table(scenes: &[SceneEval], kind: &str) -> String {
     if !ms.is_empty() {
         out.push_str("Surfaces against the ground truth (voxel units; F-score and recall higher is better)\n\n| method | Chamfer-ℓ1 | accuracy | completeness | F@1 | F@2 | GT surface recovered (≤ 1 voxel) |\n|---|---|---|---|---|---|---|\n");
         for m in ms {
+            let name = table_cell(&m);
             let col = |f: &dyn Fn(&SurfaceMetrics) -> f64| mean(scenes.iter().map(|s| s.surface.get(&m).map(f)));
             out.push_str(&format!(
-                "| {m} | {} | {} | {} | {} | {} | {} |\n",
+                "| {name} | {} | {} | {} | {} | {} | {} |\n",
                 cell(col(&|s| s.chamfer_l1)),
                 cell(col(&|s| s.accuracy)),
                 cell(col(&|s| s.completeness)),
@@ -362,6 +364,11 @@ fn methods_of<'a, T: 'a>(scenes: &[&'a SceneEval], get: impl Fn(&'a SceneEval) -
     m
 }
 
+/// A method name as a Markdown table cell: rules joined by `|` are escaped.
+fn table_cell(name: &str) -> String {
+    name.replace('|', "\\|")
+}
+
 fn percent(v: Option<f64>) -> String {
     // Small shares (the contradicted surface) keep two decimals.
     v.map_or("–".into(), |x| if x.abs() < 0.01 { format!("{:.2} %", 100.0 * x) } else { format!("{:.1} %", 100.0 * x) })
@@ -382,12 +389,13 @@ fn invention_table(scenes: &[&SceneEval]) -> String {
          |---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for m in ms {
+        let name = table_cell(&m);
         let col = |f: &dyn Fn(&InventionMetrics) -> Option<f64>| mean(scenes.iter().map(|s| s.invention.get(&m).and_then(f)));
         let region = |r: usize| {
             format!("{} ({})", percent(col(&|i| Some(i.regions[r].area_share))), percent(col(&|i| i.regions[r].precision_2)))
         };
         t.push_str(&format!(
-            "| {m} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             percent(col(&|i| Some(i.invented_1))),
             percent(col(&|i| Some(i.invented_2))),
             cell(col(&|i| Some(i.recall_1))),
@@ -424,9 +432,16 @@ fn recovery_table(scenes: &[&SceneEval]) -> String {
         share(2)
     );
     for m in ms {
+        let name = table_cell(&m);
         let col = |f: &dyn Fn(&InventionMetrics) -> Option<f64>| mean(scenes.iter().map(|s| s.invention.get(&m).and_then(f)));
         let region = |r: usize| cell(col(&|i| i.truth_regions[r].recall_1));
-        t.push_str(&format!("| {m} | {} | {} | {} | {} |\n", cell(col(&|i| Some(i.recall_1))), region(0), region(1), region(2)));
+        t.push_str(&format!(
+            "| {name} | {} | {} | {} | {} |\n",
+            cell(col(&|i| Some(i.recall_1))),
+            region(0),
+            region(1),
+            region(2)
+        ));
     }
     t.push('\n');
     t
@@ -444,9 +459,10 @@ fn agreement_table(scenes: &[&SceneEval]) -> String {
          observed nothing)\n\n| method | kept | contradicted | unverifiable | output / target area | output area (m²) |\n|---|---|---|---|---|---|\n",
     );
     for m in ms {
+        let name = table_cell(&m);
         let col = |f: &dyn Fn(&ScanAgreement) -> Option<f64>| mean(scenes.iter().map(|s| s.agreement.get(&m).and_then(f)));
         t.push_str(&format!(
-            "| {m} | {} | {} | {} | {} | {} |\n",
+            "| {name} | {} | {} | {} | {} | {} |\n",
             percent(col(&|a| Some(a.kept))),
             percent(col(&|a| Some(a.contradicted))),
             percent(col(&|a| Some(a.unverifiable))),

@@ -54,6 +54,13 @@ pub const LINE_DIRECTIONS: [[i32; 3]; 13] = [
 /// state and the kept flag).
 pub const RULE_BYTES_PER_VOXEL: u64 = 6;
 
+/// The rule `sgnn-infer complete` applies unless told otherwise (`--keep`): the network's
+/// completion where it fills a gap between observations at most 4 m apart. (`gap:4|reach:0.25`
+/// recovers more of the true surface at the same invented share on synthetic rooms, but leaves
+/// more unverifiable surface on the kitchen and a few vertices outside the demo room:
+/// docs/completion-rules.md.)
+pub const DEFAULT_RULE: &str = "gap:4";
+
 /// The longest distance a rule accepts, voxels (run lengths are stored as `u16`).
 pub const MAX_RULE_VOXELS: f32 = 4096.0;
 

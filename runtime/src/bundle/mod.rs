@@ -26,7 +26,8 @@ pub use completion::{
     scene_input, surface_areas,
 };
 pub use completion_rule::{
-    CompletionRule, CompletionRuleError, LINE_DIRECTIONS, MAX_RULE_VOXELS, RULE_BYTES_PER_VOXEL, RuleKind, RuleStats,
+    CompletionRule, CompletionRuleError, DEFAULT_RULE, LINE_DIRECTIONS, MAX_RULE_VOXELS, RULE_BYTES_PER_VOXEL, RuleKind,
+    RuleStats,
 };
 pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};

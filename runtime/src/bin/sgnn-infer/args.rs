@@ -346,7 +346,7 @@ pub struct DemoArgs {
 }
 
 /// The default of `complete --keep`.
-pub const DEFAULT_KEEP: &str = "gap:4";
+pub const DEFAULT_KEEP: &str = sgnn_runtime::bundle::DEFAULT_RULE;
 
 /// A completion rule, or none (`all`).
 #[derive(Clone, Copy, Debug, PartialEq)]
