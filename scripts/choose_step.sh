@@ -32,7 +32,7 @@ for step in "$@"; do
   echo "$name evaluated ($(grep -o '[0-9]* scenes in [0-9.]* s' "$out/$name/eval/summary.md" | head -1))"
 done
 python3 - "$run" "$out" "$@" <<'PY' > "$out/choose_step.md.tmp"
-import json, re, sys
+import json, sys
 run, out, steps = sys.argv[1], sys.argv[2], [int(s) for s in sys.argv[3:]]
 val_loss = {}
 with open(f"{run}/metrics.jsonl") as f:
@@ -41,24 +41,17 @@ with open(f"{run}/metrics.jsonl") as f:
         if row.get("kind") == "val":
             val_loss[row["step"]] = row["loss"]
 
-def table(md, heading_start):
-    """The rows of the first table after a line starting with heading_start: {method: cells}."""
-    lines = md.splitlines()
-    for i, line in enumerate(lines):
-        if line.startswith(heading_start):
-            rows, header = {}, None
-            for row in lines[i + 1:]:
-                if not row.startswith("|"):
-                    if header is not None:
-                        break
-                    continue
-                cells = [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", row.strip().strip("|"))]
-                if header is None:
-                    header = cells
-                elif not set(cells[0]) <= set("-: "):
-                    rows[cells[0]] = dict(zip(header, cells))
-            return rows
-    raise SystemExit(f"no table '{heading_start}' in the summary")
+sys.path.insert(0, "scripts")  # run from the repository root (cd above)
+from compare_evals import parse
+
+
+def table(path, title_start):
+    """{method: {column: cell}} of the first table of the summary whose title starts so."""
+    for section in parse(path).values():
+        for title, header, rows in section:
+            if title.startswith(title_start):
+                return {m: dict(zip(header[1:], cells)) for m, cells in rows.items()}
+    raise SystemExit(f"no table '{title_start}' in {path}")
 
 method = "blended-gap:4"
 cols = [("Chamfer-ℓ1", "surfaces", "Chamfer-ℓ1"), ("F@1", "surfaces", "F@1"),
@@ -70,7 +63,7 @@ print(f"What `complete` writes by default (`{method}`), `sgnn eval --split val -
 print("| step | validation loss | " + " | ".join(c[0] for c in cols) + " |")
 print("|---:|---:|" + "---:|" * len(cols))
 for step in steps:
-    md = open(f"{out}/step-{step:07d}/eval/summary.md").read()
+    md = f"{out}/step-{step:07d}/eval/summary.md"
     t = {"surfaces": table(md, "Surfaces against the ground truth"),
          "invented": table(md, "Invented surface against the ground truth"),
          "agreement": table(md, "Agreement with the scans")}
