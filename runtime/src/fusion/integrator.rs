@@ -586,6 +586,15 @@ fn trace_ray(space: &BlockSpace, ray: [f32; 3], z0: f32, z1: f32, mut visit: imp
     }
 }
 
+/// Slots of the table of recently pushed keys in [`collect_keys`] (a power of two).
+const SEEN_SLOTS: usize = 1024;
+
+/// The slot of `key` in that table (Fibonacci hashing: the top bits of a multiplicative hash).
+#[inline]
+fn seen_slot(key: u64) -> usize {
+    (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - SEEN_SLOTS.trailing_zeros())) as usize
+}
+
 /// The sorted, unique keys of the blocks crossed by the segments `segment(depth)` along the rays of
 /// every `stride`-th valid pixel.
 fn collect_keys(
@@ -602,10 +611,10 @@ fn collect_keys(
         .par_chunks(8)
         .flat_map_iter(|chunk| {
             let mut out: Vec<u64> = Vec::new();
-            // Neighbouring rays cross the same few blocks: walk 8×8 pixel tiles and skip keys
-            // seen among the last few, so the sort below sees few duplicates.
-            let mut recent = [u64::MAX; 8];
-            let mut slot = 0;
+            // Neighbouring rays cross the same blocks, each ray a few dozen: walk 8×8 pixel
+            // tiles and skip keys already in a small direct-mapped table of the keys pushed, so
+            // the sort below sees few duplicates (the set of keys is the same either way).
+            let mut seen = [u64::MAX; SEEN_SLOTS];
             for tile in cols.chunks(8) {
                 for &v in chunk {
                     let y = (v as f32 - cy) / fy;
@@ -617,12 +626,13 @@ fn collect_keys(
                         let Some((z0, z1)) = segment(d) else { continue };
                         let ray = [(u as f32 - cx) / fx, y, 1.0];
                         trace_ray(space, ray, z0, z1, |c| match block_key(c) {
-                            Some(key) if !recent.contains(&key) => {
-                                out.push(key);
-                                recent[slot] = key;
-                                slot = (slot + 1) % recent.len();
+                            Some(key) => {
+                                let slot = &mut seen[seen_slot(key)];
+                                if *slot != key {
+                                    *slot = key;
+                                    out.push(key);
+                                }
                             }
-                            Some(_) => {}
                             None => {
                                 dropped.fetch_add(1, Ordering::Relaxed);
                             }
