@@ -21,8 +21,7 @@
 //!
 //! A rule is one test or both: `gap:4,reach:1` keeps a voxel if it passes each, `gap:4|reach:0.25`
 //! if it passes either (the gap rule's fills plus a short reach past what the cameras saw as
-//! empty). The rules
-//! only remove, and only in unobserved space; they are switchable
+//! empty). The rules only remove, and only in unobserved space; they are switchable
 //! (`sgnn-infer complete --keep`), and `sgnn eval --rule` measures them beside the raw network.
 //!
 //! # Grid
