@@ -179,6 +179,12 @@ fn submanifold_conv_matches_dense_conv_forward_and_gradients() {
         (64, 64, 1, true, 3),
         (4, 6, 2, true, 5),
         (2, 3, 1, false, 1),
+        // The widths of the SG-NN model (8, 12, 16, 24, 32): every register block of the AVX2
+        // kernels, with and without a partial last block, as forward and as input gradient.
+        (12, 12, 2, true, 3),
+        (32, 24, 1, false, 3),
+        (7, 32, 1, true, 3),
+        (24, 8, 2, true, 3),
     ];
     for (ci, co, batches, slab, kernel) in cases {
         let n = if ci * co > 1000 { 150 } else { 400 };
@@ -218,6 +224,15 @@ fn results_are_identical_at_every_thread_count() {
     let one = in_pool(1, run);
     for threads in [2, 3, 8] {
         assert_eq!(in_pool(threads, run), one, "{threads} threads");
+    }
+    // A width with a partial register block and an input width that is not a multiple of any block.
+    let w = weights(&mut rng, 27, 13, 12, true);
+    let x = random(&mut rng, set.len() * 13);
+    let dy = random(&mut rng, set.len() * 12);
+    let run = || (conv_forward(&x, &map, &w, true).expect("forward"), conv_backward(&x, &dy, &map, &w, true).expect("backward"));
+    let one = in_pool(1, run);
+    for threads in [2, 3, 8] {
+        assert_eq!(in_pool(threads, run), one, "13 → 12 channels, {threads} threads");
     }
 }
 

@@ -6,6 +6,7 @@
 
 use rayon::prelude::*;
 
+use super::row_kernel::{self, PackedWeights, Scratch};
 use super::{KernelMap, NONE};
 
 /// Output rows per work item: the chunk's output (≤ 256 × C floats) and gathered inputs stay in cache.
@@ -109,9 +110,10 @@ fn gemm(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], beta: f32, c: &mut [
     }
 }
 
-/// Largest channel counts for the fetch-on-demand kernel (accumulators stay in registers).
-/// Measured on the kitchen set (scripts/bench_sparse_conv.sh): at C = 16 it is 1.6× the
-/// gather-GEMM-scatter path; at C = 32 GEMM wins (and AVX-512 codegen was slower than AVX2).
+/// Largest channel counts for the portable fetch-on-demand kernel (accumulators stay in
+/// registers), which runs where the AVX2 row kernel cannot (other CPUs). Measured on the kitchen
+/// set (scripts/bench_sparse_conv.sh): at C = 16 it was 1.6× the gather-GEMM-scatter path; at
+/// C = 32 GEMM won.
 const DIRECT_MAX_OUT: usize = 16;
 const DIRECT_MAX_IN: usize = 32;
 
@@ -157,45 +159,6 @@ fn direct_rows<const CO: usize>(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn direct_rows_avx2<const CO: usize>(
-    x: &[f32],
-    c_in: usize,
-    table: &[u32],
-    vol: usize,
-    w: &[f32],
-    o0: usize,
-    bias: Option<&[f32]>,
-    relu: bool,
-    out: &mut [f32],
-) {
-    direct_rows::<CO>(x, c_in, table, vol, w, o0, bias, relu, out)
-}
-
-/// Runs the fetch-on-demand kernel for `c_out = CO`, with AVX2+FMA when the CPU has them.
-#[allow(clippy::too_many_arguments)]
-fn direct_dispatch<const CO: usize>(
-    x: &[f32],
-    c_in: usize,
-    table: &[u32],
-    vol: usize,
-    w: &[f32],
-    o0: usize,
-    bias: Option<&[f32]>,
-    relu: bool,
-    out: &mut [f32],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the CPU supports AVX2 and FMA (checked just above).
-        unsafe { direct_rows_avx2::<CO>(x, c_in, table, vol, w, o0, bias, relu, out) };
-        return;
-    }
-    direct_rows::<CO>(x, c_in, table, vol, w, o0, bias, relu, out)
-}
-
 /// The fetch-on-demand kernel for one chunk, if the channel counts suit it.
 #[allow(clippy::too_many_arguments)]
 fn direct_chunk(
@@ -214,12 +177,12 @@ fn direct_chunk(
         return false;
     }
     match c_out {
-        1 => direct_dispatch::<1>(x, c_in, table, vol, w, o0, bias, relu, out),
-        2 => direct_dispatch::<2>(x, c_in, table, vol, w, o0, bias, relu, out),
-        4 => direct_dispatch::<4>(x, c_in, table, vol, w, o0, bias, relu, out),
-        8 => direct_dispatch::<8>(x, c_in, table, vol, w, o0, bias, relu, out),
-        12 => direct_dispatch::<12>(x, c_in, table, vol, w, o0, bias, relu, out),
-        16 => direct_dispatch::<16>(x, c_in, table, vol, w, o0, bias, relu, out),
+        1 => direct_rows::<1>(x, c_in, table, vol, w, o0, bias, relu, out),
+        2 => direct_rows::<2>(x, c_in, table, vol, w, o0, bias, relu, out),
+        4 => direct_rows::<4>(x, c_in, table, vol, w, o0, bias, relu, out),
+        8 => direct_rows::<8>(x, c_in, table, vol, w, o0, bias, relu, out),
+        12 => direct_rows::<12>(x, c_in, table, vol, w, o0, bias, relu, out),
+        16 => direct_rows::<16>(x, c_in, table, vol, w, o0, bias, relu, out),
         _ => return false,
     }
     debug_assert!(c_out <= DIRECT_MAX_OUT);
@@ -243,9 +206,15 @@ fn table_conv(
     if c_out == 0 {
         return;
     }
+    // Packed once per call (vol·c_in·c_out floats, small beside the rows).
+    let packed = PackedWeights::new(w, vol, c_in, c_out, bias);
     out.par_chunks_mut(CHUNK * c_out).enumerate().for_each_init(
-        || (Vec::<f32>::new(), Vec::<f32>::new(), Vec::<(u32, u32)>::new()),
-        |(a, c, rows), (chunk, out)| {
+        || (Vec::<f32>::new(), Vec::<f32>::new(), Vec::<(u32, u32)>::new(), Scratch::default()),
+        |(a, c, rows, scratch), (chunk, out)| {
+            if let Some(packed) = &packed {
+                row_kernel::chunk(x, table, vol, packed, c_out, chunk * CHUNK, relu, out, scratch);
+                return;
+            }
             if direct_chunk(x, c_in, table, vol, w, c_out, chunk * CHUNK, bias, relu, out) {
                 return;
             }
@@ -346,15 +315,18 @@ pub fn conv_weight_grad(
     let partials: Vec<(Vec<f32>, Vec<f32>)> = (0..WEIGHT_GRAD_GROUPS)
         .into_par_iter()
         .map(|g| {
-            let mut dw = vec![0.0f32; vol * ci * co];
             let mut db = vec![0.0f32; co];
             let (start, end) = ((g * per_group).min(n_out), ((g + 1) * per_group).min(n_out));
+            for row in dy[start * co..end * co].chunks_exact(co.max(1)) {
+                db.iter_mut().zip(row).for_each(|(d, v)| *d += v);
+            }
+            if let Some(dw) = row_kernel::weight_grad_range(x, ci, dy, co, table, vol, start, end) {
+                return (dw, db);
+            }
+            let mut dw = vec![0.0f32; vol * ci * co];
             let (mut a, mut b, mut rows) = (Vec::new(), Vec::new(), Vec::new());
             for o0 in (start..end).step_by(CHUNK * 4) {
                 let o1 = (o0 + CHUNK * 4).min(end);
-                for row in dy[o0 * co..o1 * co].chunks_exact(co.max(1)) {
-                    db.iter_mut().zip(row).for_each(|(d, v)| *d += v);
-                }
                 for k in 0..vol {
                     rows.clear();
                     rows.extend((o0..o1).filter_map(|o| {

@@ -16,6 +16,7 @@ mod dense_grid;
 mod kernel_map;
 mod linear;
 mod map_cache;
+mod row_kernel;
 mod rows;
 
 pub use batch_norm::BatchNorm;

@@ -1,0 +1,325 @@
+//! The register-blocked AVX2 + FMA kernel of the sparse convolution's forward pass and input
+//! gradient, for output widths up to 32 channels (every width the SG-NN model uses).
+//!
+//! Per chunk of output rows and per kernel offset `k`, the rows that read an input at `k` are
+//! taken `R` at a time: their accumulators (`R × NB` AVX registers of 8 lanes) are loaded once,
+//! each input channel's weight row `W_k[c]` (NB registers) is loaded once and broadcast against
+//! the `R` gathered inputs, and the accumulators are stored back. The gather is fused into the
+//! product (inputs are read in place, never copied), `W_k` stays in L1, and rows without an input
+//! at `k` cost nothing.
+//!
+//! Every output row sums `bias + Σ_k Σ_c x[in(o,k)][c] · W_k[c]` in the same order (offsets
+//! ascending, channels ascending, one FMA per term) whatever its block, chunk or thread, so
+//! results are bit-identical at any thread count.
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::{__m256, _mm256_broadcast_ss, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_setzero_ps, _mm256_storeu_ps};
+
+use super::NONE;
+
+/// Widest output this kernel handles (4 AVX registers per row).
+pub(super) const MAX_OUT: usize = 32;
+
+/// Weights and bias padded to whole 8-lane registers: `w[(k·c_in + c)·P + o]`, `P = 8·NB`.
+pub(super) struct PackedWeights {
+    nb: usize,
+    c_in: usize,
+    w: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+impl PackedWeights {
+    /// Packs `w` (`[vol, c_in, c_out]`) for the kernel, or `None` if this CPU or width does not
+    /// suit it (then the portable path runs).
+    pub(super) fn new(w: &[f32], vol: usize, c_in: usize, c_out: usize, bias: Option<&[f32]>) -> Option<PackedWeights> {
+        if c_out == 0 || c_out > MAX_OUT || c_in == 0 || !cpu_has_avx2_fma() {
+            return None;
+        }
+        let nb = c_out.div_ceil(8);
+        let p = nb * 8;
+        let mut packed = vec![0.0f32; vol * c_in * p];
+        for (dst, src) in packed.chunks_exact_mut(p).zip(w.chunks_exact(c_out)) {
+            dst[..c_out].copy_from_slice(src);
+        }
+        let mut b = vec![0.0f32; p];
+        if let Some(bias) = bias {
+            b[..c_out].copy_from_slice(&bias[..c_out]);
+        }
+        Some(PackedWeights { nb, c_in, w: packed, bias: b })
+    }
+
+    /// Padded row width `P`.
+    fn width(&self) -> usize {
+        self.nb * 8
+    }
+}
+
+fn cpu_has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Scratch reused across the chunks of one thread.
+#[derive(Default)]
+pub(super) struct Scratch {
+    acc: Vec<f32>,
+    rows: Vec<(u32, u32)>,
+}
+
+/// One chunk of output rows `o0 .. o0 + out.len() / c_out`: `out[r] = act(b + Σ_k x[table[(o0+r)·vol + k]] · W_k)`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn chunk(
+    x: &[f32],
+    table: &[u32],
+    vol: usize,
+    packed: &PackedWeights,
+    c_out: usize,
+    o0: usize,
+    relu: bool,
+    out: &mut [f32],
+    scratch: &mut Scratch,
+) {
+    let (p, c_in) = (packed.width(), packed.c_in);
+    let n = out.len() / c_out;
+    let n_in = x.len() / c_in;
+    scratch.acc.clear();
+    for _ in 0..n {
+        scratch.acc.extend_from_slice(&packed.bias);
+    }
+    for k in 0..vol {
+        scratch.rows.clear();
+        for r in 0..n {
+            let i = table[(o0 + r) * vol + k];
+            // Out-of-range rows cannot come from a KernelMap; skipping them keeps the raw reads below in bounds.
+            if i != NONE && (i as usize) < n_in {
+                scratch.rows.push((r as u32, i));
+            }
+        }
+        if scratch.rows.is_empty() {
+            continue;
+        }
+        let wk = &packed.w[k * c_in * p..][..c_in * p];
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `PackedWeights::new` checked AVX2 + FMA; every row index is < n_in (inputs) or
+        // < n (accumulators), `wk` holds c_in·P weights, and the rows of one offset are distinct.
+        unsafe {
+            match packed.nb {
+                1 => accumulate::<1, 6>(x, c_in, &scratch.rows, wk, &mut scratch.acc),
+                2 => accumulate::<2, 4>(x, c_in, &scratch.rows, wk, &mut scratch.acc),
+                3 => accumulate::<3, 3>(x, c_in, &scratch.rows, wk, &mut scratch.acc),
+                _ => accumulate::<4, 2>(x, c_in, &scratch.rows, wk, &mut scratch.acc),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = wk;
+    }
+    for (dst, src) in out.chunks_exact_mut(c_out).zip(scratch.acc.chunks_exact(p)) {
+        if relu {
+            dst.iter_mut().zip(src).for_each(|(d, &s)| *d = s.max(0.0));
+        } else {
+            dst.copy_from_slice(&src[..c_out]);
+        }
+    }
+}
+
+/// `acc[r] += x[i] · W_k` for every `(r, i)` in `rows`, `R` rows at a time.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn accumulate<const NB: usize, const R: usize>(x: &[f32], c_in: usize, rows: &[(u32, u32)], wk: &[f32], acc: &mut [f32]) {
+    let mut blocks = rows.chunks_exact(R);
+    for block in &mut blocks {
+        // SAFETY: forwarded from the caller.
+        unsafe { rows_block::<NB, R>(x, c_in, block, wk, acc) };
+    }
+    for one in blocks.remainder().chunks_exact(1) {
+        // SAFETY: forwarded from the caller.
+        unsafe { rows_block::<NB, 1>(x, c_in, one, wk, acc) };
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn rows_block<const NB: usize, const R: usize>(x: &[f32], c_in: usize, block: &[(u32, u32)], wk: &[f32], acc: &mut [f32]) {
+    let p = NB * 8;
+    let mut xp = [x.as_ptr(); R];
+    let mut ap = [acc.as_mut_ptr(); R];
+    for (j, &(r, i)) in block.iter().enumerate().take(R) {
+        xp[j] = x[i as usize * c_in..][..c_in].as_ptr();
+        ap[j] = acc[r as usize * p..][..p].as_mut_ptr();
+    }
+    let wp = wk.as_ptr();
+    // SAFETY: each `xp[j]` points at c_in readable floats and each `ap[j]` at P floats of
+    // distinct rows (checked by the slicing above); `wp` at c_in·P floats.
+    unsafe {
+        let mut a = [[_mm256_setzero_ps(); NB]; R];
+        for j in 0..R {
+            for b in 0..NB {
+                a[j][b] = _mm256_loadu_ps(ap[j].add(b * 8));
+            }
+        }
+        for c in 0..c_in {
+            let mut w: [__m256; NB] = [_mm256_setzero_ps(); NB];
+            for (b, wb) in w.iter_mut().enumerate() {
+                *wb = _mm256_loadu_ps(wp.add(c * p + b * 8));
+            }
+            for j in 0..R {
+                let v = _mm256_broadcast_ss(&*xp[j].add(c));
+                for b in 0..NB {
+                    a[j][b] = _mm256_fmadd_ps(v, w[b], a[j][b]);
+                }
+            }
+        }
+        for j in 0..R {
+            for b in 0..NB {
+                _mm256_storeu_ps(ap[j].add(b * 8), a[j][b]);
+            }
+        }
+    }
+}
+
+/// Output rows per block of the weight gradient: its `dy` and `x` rows stay in L2 while every
+/// channel tile passes over them.
+const GRAD_BLOCK: usize = 1024;
+
+/// The weight gradient over output rows `start..end`, `dW_k[c][o] = Σ x[in(o', k)][c] · dy[o'][o]`
+/// (`[vol, c_in, c_out]`), or `None` if this CPU or width does not suit the kernel.
+///
+/// Every element sums its terms in output-row order, one FMA each, so a fixed row range gives the
+/// same bits on any thread.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn weight_grad_range(
+    x: &[f32],
+    c_in: usize,
+    dy: &[f32],
+    c_out: usize,
+    table: &[u32],
+    vol: usize,
+    start: usize,
+    end: usize,
+) -> Option<Vec<f32>> {
+    if c_out == 0 || c_out > MAX_OUT || c_in == 0 || !cpu_has_avx2_fma() {
+        return None;
+    }
+    let nb = c_out.div_ceil(8);
+    let p = nb * 8;
+    let n_in = x.len() / c_in;
+    let n_out = dy.len() / c_out;
+    let end = end.min(n_out);
+    let mut dwp = vec![0.0f32; vol * c_in * p];
+    let mut rows: Vec<(u32, u32)> = Vec::new();
+    for o0 in (start..end).step_by(GRAD_BLOCK) {
+        let o1 = (o0 + GRAD_BLOCK).min(end);
+        for k in 0..vol {
+            rows.clear();
+            rows.extend((o0..o1).filter_map(|o| {
+                let i = table[o * vol + k];
+                (i != NONE && (i as usize) < n_in).then_some((o as u32, i))
+            }));
+            if rows.is_empty() {
+                continue;
+            }
+            let dwk = &mut dwp[k * c_in * p..][..c_in * p];
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX2 + FMA checked above; input rows < n_in, output rows < n_out.
+            unsafe {
+                match nb {
+                    1 => weight_grad_tiles::<1, 8>(x, c_in, dy, c_out, &rows, dwk),
+                    2 => weight_grad_tiles::<2, 6>(x, c_in, dy, c_out, &rows, dwk),
+                    3 => weight_grad_tiles::<3, 3>(x, c_in, dy, c_out, &rows, dwk),
+                    _ => weight_grad_tiles::<4, 2>(x, c_in, dy, c_out, &rows, dwk),
+                }
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            let _ = dwk;
+        }
+    }
+    let mut dw = vec![0.0f32; vol * c_in * c_out];
+    for (dst, src) in dw.chunks_exact_mut(c_out).zip(dwp.chunks_exact(p)) {
+        dst.copy_from_slice(&src[..c_out]);
+    }
+    Some(dw)
+}
+
+/// `dwk[c] += Σ_(o,i) x[i][c] · dy[o]` for every input channel, `RC` channels per pass.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn weight_grad_tiles<const NB: usize, const RC: usize>(
+    x: &[f32],
+    c_in: usize,
+    dy: &[f32],
+    c_out: usize,
+    rows: &[(u32, u32)],
+    dwk: &mut [f32],
+) {
+    let mut c0 = 0;
+    while c0 + RC <= c_in {
+        // SAFETY: forwarded from the caller; channels c0..c0+RC < c_in.
+        unsafe { weight_grad_tile::<NB, RC>(x, c_in, dy, c_out, rows, dwk, c0) };
+        c0 += RC;
+    }
+    while c0 < c_in {
+        // SAFETY: as above.
+        unsafe { weight_grad_tile::<NB, 1>(x, c_in, dy, c_out, rows, dwk, c0) };
+        c0 += 1;
+    }
+}
+
+/// Lane masks: `MASKS[8 - n..][..8]` enables the first `n` lanes.
+#[cfg(target_arch = "x86_64")]
+static MASKS: [i32; 16] = [-1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0];
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn weight_grad_tile<const NB: usize, const RC: usize>(
+    x: &[f32],
+    c_in: usize,
+    dy: &[f32],
+    c_out: usize,
+    rows: &[(u32, u32)],
+    dwk: &mut [f32],
+    c0: usize,
+) {
+    use std::arch::x86_64::{__m256i, _mm256_loadu_si256, _mm256_maskload_ps};
+    let p = NB * 8;
+    let tail = c_out - (NB - 1) * 8;
+    assert!(dwk.len() >= c_in * p && c0 + RC <= c_in, "weight-gradient tile out of range");
+    // SAFETY: MASKS has 16 entries and 1 ≤ tail ≤ 8; dwk holds c_in·P floats (asserted), and
+    // each row slice below is bounds-checked before its pointer is used.
+    unsafe {
+        let mask = _mm256_loadu_si256(MASKS[8 - tail..].as_ptr() as *const __m256i);
+        let dp = dwk.as_mut_ptr().add(c0 * p);
+        let mut acc = [[_mm256_setzero_ps(); NB]; RC];
+        for (j, row) in acc.iter_mut().enumerate() {
+            for (b, a) in row.iter_mut().enumerate() {
+                *a = _mm256_loadu_ps(dp.add(j * p + b * 8));
+            }
+        }
+        for &(o, i) in rows {
+            let g = dy[o as usize * c_out..][..c_out].as_ptr();
+            let xr = x[i as usize * c_in + c0..][..RC].as_ptr();
+            let mut d = [_mm256_setzero_ps(); NB];
+            for (b, db) in d.iter_mut().enumerate() {
+                *db = if b + 1 == NB { _mm256_maskload_ps(g.add(b * 8), mask) } else { _mm256_loadu_ps(g.add(b * 8)) };
+            }
+            for (j, row) in acc.iter_mut().enumerate() {
+                let v = _mm256_broadcast_ss(&*xr.add(j));
+                for (a, &db) in row.iter_mut().zip(&d) {
+                    *a = _mm256_fmadd_ps(v, db, *a);
+                }
+            }
+        }
+        for (j, row) in acc.iter().enumerate() {
+            for (b, a) in row.iter().enumerate() {
+                _mm256_storeu_ps(dp.add(j * p + b * 8), *a);
+            }
+        }
+    }
+}
