@@ -11,7 +11,9 @@
 # default.
 #
 #   scripts/bench_training.sh RUN DATA          (DATA: the run's synthetic dataset)
-# Env: N=20 iterations per row; SKIP_PAPER=1; CARGO_TARGET_DIR; TABLE_OUT=FILE.
+# Env: N=20 iterations per row; SKIP_PAPER=1; CARGO_TARGET_DIR; TABLE_OUT=FILE;
+#      SGNN_BIN=PATH runs that sgnn binary instead of building the dev one (an A/B of two builds
+#      on the same checkpoint: run the script once per binary, back to back).
 set -euo pipefail
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 ROOT=$(dirname "$HERE")
@@ -23,8 +25,12 @@ OUT=$TARGET/bench_training
 TABLE_OUT=${TABLE_OUT:-$HERE/bench_training.last.md}
 rm -rf "$OUT" && mkdir -p "$OUT"
 cd "$ROOT"
-cargo build -q --bin sgnn
-sgnn=$TARGET/debug/sgnn
+if [ -n "${SGNN_BIN:-}" ]; then
+  sgnn=$(realpath "$SGNN_BIN")
+else
+  cargo build -q --bin sgnn
+  sgnn=$TARGET/debug/sgnn
+fi
 
 # cpu, trained: a copy of the latest checkpoint, N more iterations, no validation.
 step=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['step'])" "$run/latest.json")

@@ -264,6 +264,17 @@ unsafe fn weight_grad_tiles<const NB: usize, const RC: usize>(
         unsafe { weight_grad_tile::<NB, RC>(x, c_in, dy, c_out, rows, dwk, c0) };
         c0 += RC;
     }
+    // The rest in tiles of 4, 2 and 1 channels (each pass re-reads the rows' gradients).
+    if RC > 4 && c0 + 4 <= c_in {
+        // SAFETY: as above.
+        unsafe { weight_grad_tile::<NB, 4>(x, c_in, dy, c_out, rows, dwk, c0) };
+        c0 += 4;
+    }
+    if RC > 2 && c0 + 2 <= c_in {
+        // SAFETY: as above.
+        unsafe { weight_grad_tile::<NB, 2>(x, c_in, dy, c_out, rows, dwk, c0) };
+        c0 += 2;
+    }
     while c0 < c_in {
         // SAFETY: as above.
         unsafe { weight_grad_tile::<NB, 1>(x, c_in, dy, c_out, rows, dwk, c0) };
