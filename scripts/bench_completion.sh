@@ -11,7 +11,8 @@
 # Env: VOXELS="0.04 0.02" output voxel sizes (the model's own = the raw network output, a finer
 #      one = the blended output; chunked runs use the first); CHUNK="128" chunk sizes to run
 #      besides the whole scene; THREADS (default: all cores);
-#      CARGO_TARGET_DIR; TABLE_OUT=FILE.
+#      CARGO_TARGET_DIR; TABLE_OUT=FILE; SGNN_INFER_BIN=PATH runs that sgnn-infer instead of
+#      building the release one (an A/B of two builds: one run of the script per binary).
 set -euo pipefail
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 ROOT=$(dirname "$HERE")
@@ -25,8 +26,12 @@ CHUNK=${CHUNK:-128}
 VOXELS=${VOXELS:-0.04 0.02}
 mkdir -p "$OUT"
 cd "$ROOT"
-cargo build -q --release -p sgnn-runtime --bin sgnn-infer
-bin=$TARGET/release/sgnn-infer
+if [ -n "${SGNN_INFER_BIN:-}" ]; then
+  bin=$(realpath "$SGNN_INFER_BIN")
+else
+  cargo build -q --release -p sgnn-runtime --bin sgnn-infer
+  bin=$TARGET/release/sgnn-infer
+fi
 threads=()
 [ -n "${THREADS:-}" ] && threads=(--threads "$THREADS")
 summaries=()
