@@ -148,20 +148,21 @@ unsafe fn accumulate<const NB: usize, const R: usize>(x: &[f32], c_in: usize, ro
 #[inline]
 unsafe fn rows_block<const NB: usize, const R: usize>(x: &[f32], c_in: usize, block: &[(u32, u32)], wk: &[f32], acc: &mut [f32]) {
     let p = NB * 8;
+    assert_eq!(block.len(), R, "row block of the wrong length");
     let mut xp = [x.as_ptr(); R];
     let mut ap = [acc.as_mut_ptr(); R];
-    for (j, &(r, i)) in block.iter().enumerate().take(R) {
-        xp[j] = x[i as usize * c_in..][..c_in].as_ptr();
-        ap[j] = acc[r as usize * p..][..p].as_mut_ptr();
+    for ((xj, aj), &(r, i)) in xp.iter_mut().zip(ap.iter_mut()).zip(block) {
+        *xj = x[i as usize * c_in..][..c_in].as_ptr();
+        *aj = acc[r as usize * p..][..p].as_mut_ptr();
     }
     let wp = wk.as_ptr();
     // SAFETY: each `xp[j]` points at c_in readable floats and each `ap[j]` at P floats of
     // distinct rows (checked by the slicing above); `wp` at c_in·P floats.
     unsafe {
         let mut a = [[_mm256_setzero_ps(); NB]; R];
-        for j in 0..R {
-            for b in 0..NB {
-                a[j][b] = _mm256_loadu_ps(ap[j].add(b * 8));
+        for (row, &aj) in a.iter_mut().zip(&ap) {
+            for (b, v) in row.iter_mut().enumerate() {
+                *v = _mm256_loadu_ps(aj.add(b * 8));
             }
         }
         for c in 0..c_in {
@@ -169,16 +170,16 @@ unsafe fn rows_block<const NB: usize, const R: usize>(x: &[f32], c_in: usize, bl
             for (b, wb) in w.iter_mut().enumerate() {
                 *wb = _mm256_loadu_ps(wp.add(c * p + b * 8));
             }
-            for j in 0..R {
-                let v = _mm256_broadcast_ss(&*xp[j].add(c));
-                for b in 0..NB {
-                    a[j][b] = _mm256_fmadd_ps(v, w[b], a[j][b]);
+            for (row, &xj) in a.iter_mut().zip(&xp) {
+                let v = _mm256_broadcast_ss(&*xj.add(c));
+                for (acc, &wb) in row.iter_mut().zip(&w) {
+                    *acc = _mm256_fmadd_ps(v, wb, *acc);
                 }
             }
         }
-        for j in 0..R {
-            for b in 0..NB {
-                _mm256_storeu_ps(ap[j].add(b * 8), a[j][b]);
+        for (row, &aj) in a.iter().zip(&ap) {
+            for (b, v) in row.iter().enumerate() {
+                _mm256_storeu_ps(aj.add(b * 8), *v);
             }
         }
     }
