@@ -1,5 +1,6 @@
-//! The register-blocked AVX2 + FMA kernel of the sparse convolution's forward pass and input
-//! gradient, for output widths up to 32 channels (every width the SG-NN model uses).
+//! The register-blocked AVX2 + FMA kernels of the sparse convolution: forward pass and input
+//! gradient for output widths up to 48 channels (every width the SG-NN model uses, including the
+//! input gradients of its 26–48-channel skip joins), and the weight gradient.
 //!
 //! Per chunk of output rows and per kernel offset `k`, the rows that read an input at `k` are
 //! taken `R` at a time: their accumulators (`R × NB` AVX registers of 8 lanes) are loaded once,
@@ -17,8 +18,8 @@ use std::arch::x86_64::{__m256, _mm256_broadcast_ss, _mm256_fmadd_ps, _mm256_loa
 
 use super::NONE;
 
-/// Widest output this kernel handles (4 AVX registers per row).
-pub(super) const MAX_OUT: usize = 32;
+/// Widest output these kernels handle (6 AVX registers per row).
+pub(super) const MAX_OUT: usize = 48;
 
 /// Weights and bias padded to whole 8-lane registers: `w[(k·c_in + c)·P + o]`, `P = 8·NB`.
 pub(super) struct PackedWeights {
@@ -109,11 +110,23 @@ pub(super) fn chunk(
         // SAFETY: `PackedWeights::new` checked AVX2 + FMA; every row index is < n_in (inputs) or
         // < n (accumulators), `wk` holds c_in·P weights, and the rows of one offset are distinct.
         unsafe {
+            // Wide rows in panels of at most 3 registers (24 channels), so that the
+            // accumulators of R rows stay in the 16 AVX registers.
+            let rows = &scratch.rows;
+            let acc = &mut scratch.acc;
             match packed.nb {
-                1 => accumulate::<1, 6>(x, c_in, &scratch.rows, wk, &mut scratch.acc),
-                2 => accumulate::<2, 4>(x, c_in, &scratch.rows, wk, &mut scratch.acc),
-                3 => accumulate::<3, 3>(x, c_in, &scratch.rows, wk, &mut scratch.acc),
-                _ => accumulate::<4, 2>(x, c_in, &scratch.rows, wk, &mut scratch.acc),
+                1 => accumulate::<1, 6, 8, 0>(x, c_in, rows, wk, acc),
+                2 => accumulate::<2, 4, 16, 0>(x, c_in, rows, wk, acc),
+                3 => accumulate::<3, 3, 24, 0>(x, c_in, rows, wk, acc),
+                4 => accumulate::<4, 2, 32, 0>(x, c_in, rows, wk, acc),
+                5 => {
+                    accumulate::<3, 3, 40, 0>(x, c_in, rows, wk, acc);
+                    accumulate::<2, 4, 40, 24>(x, c_in, rows, wk, acc);
+                }
+                _ => {
+                    accumulate::<3, 3, 48, 0>(x, c_in, rows, wk, acc);
+                    accumulate::<3, 3, 48, 24>(x, c_in, rows, wk, acc);
+                }
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -128,36 +141,50 @@ pub(super) fn chunk(
     }
 }
 
-/// `acc[r] += x[i] · W_k` for every `(r, i)` in `rows`, `R` rows at a time.
+/// `acc[r][COL..COL + 8·NB] += x[i] · W_k[.., COL..COL + 8·NB]` for every `(r, i)` in `rows`,
+/// `R` rows at a time; `acc` and `wk` rows are `P` floats wide (the padded output width).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn accumulate<const NB: usize, const R: usize>(x: &[f32], c_in: usize, rows: &[(u32, u32)], wk: &[f32], acc: &mut [f32]) {
+unsafe fn accumulate<const NB: usize, const R: usize, const P: usize, const COL: usize>(
+    x: &[f32],
+    c_in: usize,
+    rows: &[(u32, u32)],
+    wk: &[f32],
+    acc: &mut [f32],
+) {
+    assert!(COL + NB * 8 <= P && wk.len() >= c_in * P, "row-kernel panel out of range");
     let mut blocks = rows.chunks_exact(R);
     for block in &mut blocks {
-        // SAFETY: forwarded from the caller.
-        unsafe { rows_block::<NB, R>(x, c_in, block, wk, acc) };
+        // SAFETY: forwarded from the caller; the panel lies inside every row (asserted).
+        unsafe { rows_block::<NB, R, P, COL>(x, c_in, block, wk, acc) };
     }
     for one in blocks.remainder().chunks_exact(1) {
-        // SAFETY: forwarded from the caller.
-        unsafe { rows_block::<NB, 1>(x, c_in, one, wk, acc) };
+        // SAFETY: as above.
+        unsafe { rows_block::<NB, 1, P, COL>(x, c_in, one, wk, acc) };
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
-unsafe fn rows_block<const NB: usize, const R: usize>(x: &[f32], c_in: usize, block: &[(u32, u32)], wk: &[f32], acc: &mut [f32]) {
-    let p = NB * 8;
+unsafe fn rows_block<const NB: usize, const R: usize, const P: usize, const COL: usize>(
+    x: &[f32],
+    c_in: usize,
+    block: &[(u32, u32)],
+    wk: &[f32],
+    acc: &mut [f32],
+) {
     assert_eq!(block.len(), R, "row block of the wrong length");
     let mut xp = [x.as_ptr(); R];
     let mut ap = [acc.as_mut_ptr(); R];
     for ((xj, aj), &(r, i)) in xp.iter_mut().zip(ap.iter_mut()).zip(block) {
         *xj = x[i as usize * c_in..][..c_in].as_ptr();
-        *aj = acc[r as usize * p..][..p].as_mut_ptr();
+        *aj = acc[r as usize * P + COL..][..NB * 8].as_mut_ptr();
     }
-    let wp = wk.as_ptr();
-    // SAFETY: each `xp[j]` points at c_in readable floats and each `ap[j]` at P floats of
-    // distinct rows (checked by the slicing above); `wp` at c_in·P floats.
+    let wp = wk[COL..].as_ptr();
+    // SAFETY: each `xp[j]` points at c_in readable floats and each `ap[j]` at the panel's 8·NB
+    // floats of distinct rows (checked by the slicing above); `wp` at c_in rows of P floats,
+    // of which the panel reads 8·NB from column COL (the caller asserted COL + 8·NB ≤ P).
     unsafe {
         let mut a = [[_mm256_setzero_ps(); NB]; R];
         for (row, &aj) in a.iter_mut().zip(&ap) {
@@ -168,7 +195,7 @@ unsafe fn rows_block<const NB: usize, const R: usize>(x: &[f32], c_in: usize, bl
         for c in 0..c_in {
             let mut w: [__m256; NB] = [_mm256_setzero_ps(); NB];
             for (b, wb) in w.iter_mut().enumerate() {
-                *wb = _mm256_loadu_ps(wp.add(c * p + b * 8));
+                *wb = _mm256_loadu_ps(wp.add(c * P + b * 8));
             }
             for (row, &xj) in a.iter_mut().zip(&xp) {
                 let v = _mm256_broadcast_ss(&*xj.add(c));
@@ -231,10 +258,18 @@ pub(super) fn weight_grad_range(
             // SAFETY: AVX2 + FMA checked above; input rows < n_in, output rows < n_out.
             unsafe {
                 match nb {
-                    1 => weight_grad_tiles::<1, 8>(x, c_in, dy, c_out, &rows, dwk),
-                    2 => weight_grad_tiles::<2, 6>(x, c_in, dy, c_out, &rows, dwk),
-                    3 => weight_grad_tiles::<3, 3>(x, c_in, dy, c_out, &rows, dwk),
-                    _ => weight_grad_tiles::<4, 2>(x, c_in, dy, c_out, &rows, dwk),
+                    1 => weight_grad_tiles::<1, 8, 8, 0>(x, c_in, dy, c_out, &rows, dwk, c_out),
+                    2 => weight_grad_tiles::<2, 6, 16, 0>(x, c_in, dy, c_out, &rows, dwk, c_out),
+                    3 => weight_grad_tiles::<3, 3, 24, 0>(x, c_in, dy, c_out, &rows, dwk, c_out),
+                    4 => weight_grad_tiles::<4, 2, 32, 0>(x, c_in, dy, c_out, &rows, dwk, c_out),
+                    5 => {
+                        weight_grad_tiles::<3, 3, 40, 0>(x, c_in, dy, c_out, &rows, dwk, 24);
+                        weight_grad_tiles::<2, 6, 40, 24>(x, c_in, dy, c_out, &rows, dwk, c_out - 24);
+                    }
+                    _ => {
+                        weight_grad_tiles::<3, 3, 48, 0>(x, c_in, dy, c_out, &rows, dwk, 24);
+                        weight_grad_tiles::<3, 3, 48, 24>(x, c_in, dy, c_out, &rows, dwk, c_out - 24);
+                    }
                 }
             }
             #[cfg(not(target_arch = "x86_64"))]
@@ -248,37 +283,39 @@ pub(super) fn weight_grad_range(
     Some(dw)
 }
 
-/// `dwk[c] += Σ_(o,i) x[i][c] · dy[o]` for every input channel, `RC` channels per pass.
+/// `dwk[c][COL..COL + width] += Σ_(o,i) x[i][c] · dy[o][COL..COL + width]` for every input
+/// channel, `RC` channels per pass; `dwk` rows are `P` floats wide (the padded output width).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn weight_grad_tiles<const NB: usize, const RC: usize>(
+unsafe fn weight_grad_tiles<const NB: usize, const RC: usize, const P: usize, const COL: usize>(
     x: &[f32],
     c_in: usize,
     dy: &[f32],
     c_out: usize,
     rows: &[(u32, u32)],
     dwk: &mut [f32],
+    width: usize,
 ) {
     let mut c0 = 0;
     while c0 + RC <= c_in {
         // SAFETY: forwarded from the caller; channels c0..c0+RC < c_in.
-        unsafe { weight_grad_tile::<NB, RC>(x, c_in, dy, c_out, rows, dwk, c0) };
+        unsafe { weight_grad_tile::<NB, RC, P, COL>(x, c_in, dy, c_out, rows, dwk, width, c0) };
         c0 += RC;
     }
     // The rest in tiles of 4, 2 and 1 channels (each pass re-reads the rows' gradients).
     if RC > 4 && c0 + 4 <= c_in {
         // SAFETY: as above.
-        unsafe { weight_grad_tile::<NB, 4>(x, c_in, dy, c_out, rows, dwk, c0) };
+        unsafe { weight_grad_tile::<NB, 4, P, COL>(x, c_in, dy, c_out, rows, dwk, width, c0) };
         c0 += 4;
     }
     if RC > 2 && c0 + 2 <= c_in {
         // SAFETY: as above.
-        unsafe { weight_grad_tile::<NB, 2>(x, c_in, dy, c_out, rows, dwk, c0) };
+        unsafe { weight_grad_tile::<NB, 2, P, COL>(x, c_in, dy, c_out, rows, dwk, width, c0) };
         c0 += 2;
     }
     while c0 < c_in {
         // SAFETY: as above.
-        unsafe { weight_grad_tile::<NB, 1>(x, c_in, dy, c_out, rows, dwk, c0) };
+        unsafe { weight_grad_tile::<NB, 1, P, COL>(x, c_in, dy, c_out, rows, dwk, width, c0) };
         c0 += 1;
     }
 }
@@ -290,24 +327,30 @@ static MASKS: [i32; 16] = [-1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0, 0, 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
-unsafe fn weight_grad_tile<const NB: usize, const RC: usize>(
+#[allow(clippy::too_many_arguments)]
+unsafe fn weight_grad_tile<const NB: usize, const RC: usize, const P: usize, const COL: usize>(
     x: &[f32],
     c_in: usize,
     dy: &[f32],
     c_out: usize,
     rows: &[(u32, u32)],
     dwk: &mut [f32],
+    width: usize,
     c0: usize,
 ) {
     use std::arch::x86_64::{__m256i, _mm256_loadu_si256, _mm256_maskload_ps};
-    let p = NB * 8;
-    let tail = c_out - (NB - 1) * 8;
+    let (p, col) = (P, COL);
+    assert!(
+        width > (NB - 1) * 8 && width <= NB * 8 && col + NB * 8 <= p && col + width <= c_out,
+        "weight-gradient panel out of range"
+    );
+    let tail = width - (NB - 1) * 8;
     assert!(dwk.len() >= c_in * p && c0 + RC <= c_in, "weight-gradient tile out of range");
     // SAFETY: MASKS has 16 entries and 1 ≤ tail ≤ 8; dwk holds c_in·P floats (asserted), and
     // each row slice below is bounds-checked before its pointer is used.
     unsafe {
         let mask = _mm256_loadu_si256(MASKS[8 - tail..].as_ptr() as *const __m256i);
-        let dp = dwk.as_mut_ptr().add(c0 * p);
+        let dp = dwk.as_mut_ptr().add(c0 * p + col);
         let mut acc = [[_mm256_setzero_ps(); NB]; RC];
         for (j, row) in acc.iter_mut().enumerate() {
             for (b, a) in row.iter_mut().enumerate() {
@@ -315,7 +358,7 @@ unsafe fn weight_grad_tile<const NB: usize, const RC: usize>(
             }
         }
         for &(o, i) in rows {
-            let g = dy[o as usize * c_out..][..c_out].as_ptr();
+            let g = dy[o as usize * c_out + col..][..width].as_ptr();
             let xr = x[i as usize * c_in + c0..][..RC].as_ptr();
             let mut d = [_mm256_setzero_ps(); NB];
             for (b, db) in d.iter_mut().enumerate() {
