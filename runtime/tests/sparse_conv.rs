@@ -221,22 +221,17 @@ fn results_are_identical_at_every_thread_count() {
     let mut rng = SplitMix64::new(11);
     let set = CoordSet::new(coords(&mut rng, 2, 3000, true), 1).expect("set");
     let map = KernelMap::submanifold(&set, 3).expect("map");
-    let w = weights(&mut rng, 27, 16, 16, true);
-    let x = random(&mut rng, set.len() * 16);
-    let dy = random(&mut rng, set.len() * 16);
-    let run = || (conv_forward(&x, &map, &w, true).expect("forward"), conv_backward(&x, &dy, &map, &w, true).expect("backward"));
-    let one = in_pool(1, run);
-    for threads in [2, 3, 8] {
-        assert_eq!(in_pool(threads, run), one, "{threads} threads");
-    }
-    // A width with a partial register block and an input width that is not a multiple of any block.
-    let w = weights(&mut rng, 27, 13, 12, true);
-    let x = random(&mut rng, set.len() * 13);
-    let dy = random(&mut rng, set.len() * 12);
-    let run = || (conv_forward(&x, &map, &w, true).expect("forward"), conv_backward(&x, &dy, &map, &w, true).expect("backward"));
-    let one = in_pool(1, run);
-    for threads in [2, 3, 8] {
-        assert_eq!(in_pool(threads, run), one, "13 → 12 channels, {threads} threads");
+    // 13 → 12: a width with a partial register block and an input width that is not a multiple of any block.
+    for (ci, co) in [(16, 16), (13, 12)] {
+        let w = weights(&mut rng, 27, ci, co, true);
+        let x = random(&mut rng, set.len() * ci);
+        let dy = random(&mut rng, set.len() * co);
+        let run =
+            || (conv_forward(&x, &map, &w, true).expect("forward"), conv_backward(&x, &dy, &map, &w, true).expect("backward"));
+        let one = in_pool(1, run);
+        for threads in [2, 3, 8] {
+            assert_eq!(in_pool(threads, run), one, "{ci} → {co} channels, {threads} threads");
+        }
     }
 }
 
