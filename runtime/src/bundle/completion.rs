@@ -183,7 +183,7 @@ pub(super) fn complete_anchored(
     let m = &bundle.manifest;
     let tau = m.truncation_voxels;
     let mut scene = bundle.scene_input_anchored(input, anchor)?;
-    if let Some(r) = prune {
+    if let Some(r) = prune.filter(|r| r.prunes()) {
         let region = r.region(input, scene.origin, scene.dims, &bundle.budget)?;
         scene.keep = Some(std::sync::Arc::new(super::KeepMask::new(&region, scene.dims, bundle.dense_stride() as u32)));
     }

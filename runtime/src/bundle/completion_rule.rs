@@ -19,10 +19,16 @@
 //!   not reachable, since every line from it to the room crosses the surface; an unseen room
 //!   corner or the floor under a table is.
 //!
-//! A rule is one test or both: `gap:4,reach:1` keeps a voxel if it passes each, `gap:4|reach:0.25`
-//! if it passes either (the gap rule's fills plus a short reach past what the cameras saw as
-//! empty). The rules only remove, and only in unobserved space; they are switchable
-//! (`sgnn-infer complete --keep`), and `sgnn eval --rule` measures them beside the raw network.
+//! - **conf** (`conf:P`): the voxel is kept if the network's occupancy probability there (the
+//!   sigmoid of the finest level's logit) is at least `P`: the learnt prior's own certainty, for
+//!   completions no line of observations bridges (a ceiling above walls seen only low down).
+//!
+//! A rule is a choice of terms, each one test or several that must all pass: `gap:4,reach:1`
+//! keeps a voxel if it passes both, `gap:4|reach:0.25` if it passes either (the gap rule's fills
+//! plus a short reach past what the cameras saw as empty), `gap:4|reach:0.5,conf:0.8` if it is
+//! bridged, or reachable and likely. The rules only remove, and only in unobserved space; they
+//! are switchable (`sgnn-infer complete --keep`), and `sgnn eval --rule` measures them beside
+//! the raw network.
 //!
 //! # Grid
 //! Voxel indices are the input's (`index · voxel_size` metres); lines run inside the bounding
@@ -67,8 +73,13 @@ pub const MAX_RULE_VOXELS: f32 = 4096.0;
 #[derive(Debug, thiserror::Error)]
 pub enum CompletionRuleError {
     /// The text is not a rule.
-    #[error("expected `all`, `gap:METRES`, `reach:METRES`, or both joined by `,` (pass both) or `|` (pass either), got `{0}`")]
+    #[error(
+        "expected `all`, or terms joined by `|` (pass any), each of `gap:METRES`, `reach:METRES`, `conf:PROBABILITY` (0 < P < 1) joined by `,` (pass all), got `{0}`"
+    )]
     Parse(String),
+    /// A `conf` test without the network's probabilities.
+    #[error("the rule's `conf` test needs the network's occupancy probabilities, and none were given")]
+    NoProbabilities,
     /// The distance is not a usable length.
     #[error("the rule's distance must be a positive length of 1 to {MAX_RULE_VOXELS} voxels, got {0} voxels")]
     Limit(f32),
@@ -89,7 +100,7 @@ pub struct RuleStats {
     pub removed: usize,
 }
 
-/// The two tests a rule may combine (see the module documentation).
+/// The two geometric tests a rule may combine (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RuleKind {
     /// Between two observations at most the distance apart along a line.
@@ -98,67 +109,20 @@ pub enum RuleKind {
     Reach,
 }
 
-/// A rule: one test or both, with distances in metres. With both, a voxel is kept if it passes
-/// every test (`any: false`, written `gap:M,reach:R`) or at least one (`any: true`,
-/// `gap:M|reach:R`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CompletionRule {
+/// One alternative of a rule: the tests a voxel must all pass (distances in metres), written
+/// `gap:M,reach:R,conf:P` (any of them may be left out, not all).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RuleTerm {
     /// The gap test's distance, metres.
     pub gap_m: Option<f32>,
     /// The reach test's distance, metres.
     pub reach_m: Option<f32>,
-    /// Keep a voxel that passes any of the tests instead of all of them.
-    pub any: bool,
+    /// The conf test's least occupancy probability (0 < P < 1).
+    pub conf: Option<f32>,
 }
 
-impl std::fmt::Display for CompletionRule {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let parts: Vec<String> =
-            [("gap", self.gap_m), ("reach", self.reach_m)].iter().filter_map(|(k, m)| m.map(|m| format!("{k}:{m}"))).collect();
-        f.write_str(&parts.join(if self.any { "|" } else { "," }))
-    }
-}
-
-impl CompletionRule {
-    /// One test.
-    pub fn single(kind: RuleKind, metres: f32) -> CompletionRule {
-        match kind {
-            RuleKind::Gap => CompletionRule { gap_m: Some(metres), reach_m: None, any: false },
-            RuleKind::Reach => CompletionRule { gap_m: None, reach_m: Some(metres), any: false },
-        }
-    }
-
-    /// Parses `gap:M`, `reach:M` or both (metres), joined by `,` (pass both) or `|` (pass
-    /// either); `all` (no rule) is `None`.
-    pub fn parse(text: &str) -> Result<Option<CompletionRule>, CompletionRuleError> {
-        if text == "all" {
-            return Ok(None);
-        }
-        let bad = || CompletionRuleError::Parse(text.into());
-        let any = text.contains('|');
-        if any && text.contains(',') {
-            return Err(bad());
-        }
-        let mut rule = CompletionRule { gap_m: None, reach_m: None, any };
-        for part in text.split(if any { '|' } else { ',' }) {
-            let (k, m) = part.split_once(':').ok_or_else(bad)?;
-            let metres: f32 = m.parse().map_err(|_| bad())?;
-            if !(metres.is_finite() && metres > 0.0) {
-                return Err(bad());
-            }
-            let slot = match k {
-                "gap" => &mut rule.gap_m,
-                "reach" => &mut rule.reach_m,
-                _ => return Err(bad()),
-            };
-            if slot.replace(metres).is_some() {
-                return Err(bad());
-            }
-        }
-        Ok(Some(rule))
-    }
-
-    /// The tests with their distances in voxels of `voxel_size` metres, checked.
+impl RuleTerm {
+    /// The geometric tests with their distances in voxels of `voxel_size` metres, checked.
     fn tests(&self, voxel_size: f32) -> Result<Vec<(RuleKind, f32)>, CompletionRuleError> {
         let mut tests = Vec::new();
         for (kind, m) in [(RuleKind::Gap, self.gap_m), (RuleKind::Reach, self.reach_m)] {
@@ -169,17 +133,106 @@ impl CompletionRule {
             }
             tests.push((kind, v));
         }
-        if tests.is_empty() {
+        Ok(tests)
+    }
+}
+
+/// A rule: a voxel the input did not observe is kept if it passes every test of at least one of
+/// the terms. Written as the terms joined by `|`, e.g. `gap:4` (one term, one test),
+/// `gap:4,reach:1` (one term, both tests), `gap:4|reach:0.25` (either test),
+/// `gap:4|reach:0.5,conf:0.8` (bridged, or both reachable and likely).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompletionRule {
+    /// The alternatives (at least one).
+    pub terms: Vec<RuleTerm>,
+}
+
+impl std::fmt::Display for CompletionRule {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let terms: Vec<String> = self
+            .terms
+            .iter()
+            .map(|t| {
+                let parts: Vec<String> = [("gap", t.gap_m), ("reach", t.reach_m), ("conf", t.conf)]
+                    .iter()
+                    .filter_map(|(k, m)| m.map(|m| format!("{k}:{m}")))
+                    .collect();
+                parts.join(",")
+            })
+            .collect();
+        f.write_str(&terms.join("|"))
+    }
+}
+
+impl CompletionRule {
+    /// One test.
+    pub fn single(kind: RuleKind, metres: f32) -> CompletionRule {
+        let term = match kind {
+            RuleKind::Gap => RuleTerm { gap_m: Some(metres), ..Default::default() },
+            RuleKind::Reach => RuleTerm { reach_m: Some(metres), ..Default::default() },
+        };
+        CompletionRule { terms: vec![term] }
+    }
+
+    /// Parses terms joined by `|` (pass any), each `gap:M`, `reach:M` (metres) and `conf:P` (a
+    /// probability) joined by `,` (pass all), each test at most once per term; `all` (no rule)
+    /// is `None`.
+    pub fn parse(text: &str) -> Result<Option<CompletionRule>, CompletionRuleError> {
+        if text == "all" {
+            return Ok(None);
+        }
+        let bad = || CompletionRuleError::Parse(text.into());
+        let mut terms = Vec::new();
+        for term_text in text.split('|') {
+            let mut term = RuleTerm::default();
+            for part in term_text.split(',') {
+                let (k, m) = part.split_once(':').ok_or_else(bad)?;
+                let value: f32 = m.parse().map_err(|_| bad())?;
+                if !(value.is_finite() && value > 0.0) || (k == "conf" && value >= 1.0) {
+                    return Err(bad());
+                }
+                let slot = match k {
+                    "gap" => &mut term.gap_m,
+                    "reach" => &mut term.reach_m,
+                    "conf" => &mut term.conf,
+                    _ => return Err(bad()),
+                };
+                if slot.replace(value).is_some() {
+                    return Err(bad());
+                }
+            }
+            terms.push(term);
+        }
+        Ok(Some(CompletionRule { terms }))
+    }
+
+    /// Every term's geometric tests in voxels of `voxel_size` metres, checked.
+    fn term_tests(&self, voxel_size: f32) -> Result<Vec<Vec<(RuleKind, f32)>>, CompletionRuleError> {
+        if self.terms.is_empty() {
             return Err(CompletionRuleError::Parse(String::new()));
         }
-        Ok(tests)
+        self.terms.iter().map(|t| t.tests(voxel_size)).collect()
+    }
+
+    /// True if a `conf` test occurs (the rule needs the network's probabilities).
+    pub fn uses_conf(&self) -> bool {
+        self.terms.iter().any(|t| t.conf.is_some())
+    }
+
+    /// True if the rule decides from the input alone which voxels it may keep, so the network can
+    /// skip the rest ([`CompletionRule::region`]): every term has a geometric test (a term of
+    /// `conf` alone can keep any voxel).
+    pub fn prunes(&self) -> bool {
+        self.terms.iter().all(|t| t.gap_m.is_some() || t.reach_m.is_some())
     }
 
     /// The region this rule keeps over the box of `dims` voxels from `lo` (x fastest): every
-    /// voxel the input holds a value for, and every unobserved voxel that passes the tests, with
-    /// lines ending at the box's faces. [`CompletionRule::apply`] keeps a subset of it (its box,
-    /// the predicted voxels' bounds, lies inside the network's grid), so the network may skip
-    /// everything outside it (see [`super::KeepMask`]).
+    /// voxel the input holds a value for, and every unobserved voxel that passes the geometric
+    /// tests of some term, with lines ending at the box's faces. [`CompletionRule::apply`] keeps
+    /// a subset of it (its box, the predicted voxels' bounds, lies inside the network's grid;
+    /// `conf` tests only remove), so the network may skip everything outside it (see
+    /// [`super::KeepMask`]). A rule that does not [prune](CompletionRule::prunes) keeps the
+    /// whole box.
     pub fn region(
         &self,
         input: &TsdfVolume,
@@ -187,27 +240,49 @@ impl CompletionRule {
         dims: [usize; 3],
         budget: &crate::MemoryBudget,
     ) -> Result<Vec<bool>, CompletionRuleError> {
-        let tests = self.tests(input.grid().voxel_size)?;
+        let tests = self.term_tests(input.grid().voxel_size)?;
         let grid = BoxGrid { lo, dims };
-        grid.check_budget(budget)?;
+        grid.check_budget(budget, tests.len())?;
+        if !self.prunes() {
+            return Ok(vec![true; grid.len()]);
+        }
         let states = grid.states(input);
-        let pass = passes(&tests, self.any, &states, &grid);
-        Ok(states.iter().zip(pass).map(|(&s, p)| s != UNOBSERVED || p).collect())
+        let per_term = passes(&tests, &states, &grid);
+        Ok((0..grid.len()).map(|i| states[i] != UNOBSERVED || per_term.iter().any(|t| t[i])).collect())
     }
 
     /// `prediction` with every voxel removed that the input did not observe and the rule does
-    /// not keep, and what was removed.
+    /// not keep, and what was removed. A rule with a `conf` test needs
+    /// [`CompletionRule::apply_with`].
     pub fn apply(
         &self,
         prediction: &TsdfVolume,
         input: &TsdfVolume,
         budget: &crate::MemoryBudget,
     ) -> Result<(TsdfVolume, RuleStats), CompletionRuleError> {
+        self.apply_with(prediction, input, budget, None)
+    }
+
+    /// [`CompletionRule::apply`] with the network's occupancy probability per voxel for the
+    /// `conf` tests (a voxel missing from the map has probability 0).
+    pub fn apply_with(
+        &self,
+        prediction: &TsdfVolume,
+        input: &TsdfVolume,
+        budget: &crate::MemoryBudget,
+        probability: Option<&rustc_hash::FxHashMap<[i32; 3], f32>>,
+    ) -> Result<(TsdfVolume, RuleStats), CompletionRuleError> {
         let (vp, vi) = (prediction.grid().voxel_size, input.grid().voxel_size);
         if (vp - vi).abs() > 1e-6 * vp.max(vi) {
             return Err(CompletionRuleError::Grids(vp, vi));
         }
-        let tests = self.tests(vp)?;
+        let tests = self.term_tests(vp)?;
+        let empty = rustc_hash::FxHashMap::default();
+        let probability = match probability {
+            Some(p) => p,
+            None if self.uses_conf() => return Err(CompletionRuleError::NoProbabilities),
+            None => &empty,
+        };
         let mut stats = RuleStats::default();
         let mut out = TsdfVolume::new(*prediction.grid(), prediction.truncation());
         let predicted: Vec<([i32; 3], f32, f32)> = prediction
@@ -221,15 +296,25 @@ impl CompletionRule {
             return Ok((prediction.clone(), stats));
         }
         let grid = BoxGrid::around(predicted.iter().map(|p| p.0));
-        grid.check_budget(budget)?;
+        grid.check_budget(budget, tests.len())?;
         let states = grid.states(input);
-        let kept = passes(&tests, self.any, &states, &grid);
+        let per_term = passes(&tests, &states, &grid);
+        // Per predicted voxel, whether the rule keeps it (observed voxels always are).
+        let keeps: Vec<bool> = predicted
+            .iter()
+            .zip(&unobserved)
+            .map(|(p, &u)| {
+                let i = grid.index(p.0);
+                let likely = |conf: Option<f32>| conf.is_none_or(|c| probability.get(&p.0).is_some_and(|&q| q >= c));
+                !u || self.terms.iter().zip(&per_term).any(|(t, pass)| pass[i] && likely(t.conf))
+            })
+            .collect();
         // A kept completion voxel's surface must stay closed: a removed voxel next to a kept
         // completion voxel of the other sign (a zero crossing between them) is kept too, so the
         // rule trims at most one voxel past the surfaces it keeps instead of opening them (the
         // floor under a table whose crossing lies just below the observed floor's band).
         let completed: rustc_hash::FxHashMap<[i32; 3], f32> =
-            predicted.iter().zip(&unobserved).filter(|&(p, &u)| u && kept[grid.index(p.0)]).map(|(p, _)| (p.0, p.1)).collect();
+            predicted.iter().zip(&unobserved).zip(&keeps).filter(|&((_, &u), &k)| u && k).map(|((p, _), _)| (p.0, p.1)).collect();
         let closes = |v: [i32; 3], sdf: f32| {
             (0..6).any(|n| {
                 let mut w = v;
@@ -237,8 +322,8 @@ impl CompletionRule {
                 completed.get(&w).is_some_and(|&t| (t > 0.0) != (sdf > 0.0))
             })
         };
-        for (&(v, sdf, weight), &unobs) in predicted.iter().zip(&unobserved) {
-            if !unobs || kept[grid.index(v)] || closes(v, sdf) {
+        for ((&(v, sdf, weight), &unobs), &keep) in predicted.iter().zip(&unobserved).zip(&keeps) {
+            if !unobs || keep || closes(v, sdf) {
                 out.set_fused(v, sdf, weight).map_err(|_| CompletionRuleError::Grids(vp, vi))?;
             } else {
                 stats.removed += 1;
@@ -248,19 +333,33 @@ impl CompletionRule {
     }
 }
 
-/// Per voxel of `grid`, true if it passes every one of `tests` (`any`: at least one).
-fn passes(tests: &[(RuleKind, f32)], any: bool, states: &[u8], grid: &BoxGrid) -> Vec<bool> {
-    let mut kept = vec![!any; grid.len()];
-    for &(kind, limit) in tests {
-        let pass = match kind {
-            RuleKind::Gap => bridged(states, grid, limit),
-            RuleKind::Reach => reachable(states, grid, limit),
-        };
-        for (k, p) in kept.iter_mut().zip(pass) {
-            *k = if any { *k | p } else { *k & p };
+/// Per term, per voxel of `grid`: true if it passes every one of the term's geometric tests (all
+/// true for a term without one). Each distinct test is swept once.
+fn passes(terms: &[Vec<(RuleKind, f32)>], states: &[u8], grid: &BoxGrid) -> Vec<Vec<bool>> {
+    let mut swept: Vec<((RuleKind, u32), Vec<bool>)> = Vec::new();
+    let mut out = Vec::with_capacity(terms.len());
+    for tests in terms {
+        let mut kept = vec![true; grid.len()];
+        for &(kind, limit) in tests {
+            let key = (kind, limit.to_bits());
+            let at = match swept.iter().position(|(k, _)| *k == key) {
+                Some(at) => at,
+                None => {
+                    let pass = match kind {
+                        RuleKind::Gap => bridged(states, grid, limit),
+                        RuleKind::Reach => reachable(states, grid, limit),
+                    };
+                    swept.push((key, pass));
+                    swept.len() - 1
+                }
+            };
+            for (k, &p) in kept.iter_mut().zip(&swept[at].1) {
+                *k &= p;
+            }
         }
+        out.push(kept);
     }
-    kept
+    out
 }
 
 /// Steps along `d` that fit in `limit` voxels.
@@ -391,10 +490,13 @@ impl BoxGrid {
     }
 
     /// The sweeps' memory over this box, checked against `budget` before it is taken.
-    fn check_budget(&self, budget: &crate::MemoryBudget) -> Result<(), CompletionRuleError> {
+    /// (`terms` of the rule: each holds a flag per voxel beyond the one rule's
+    /// [`RULE_BYTES_PER_VOXEL`], and each may sweep two more tests).
+    fn check_budget(&self, budget: &crate::MemoryBudget, terms: usize) -> Result<(), CompletionRuleError> {
+        let per_voxel = RULE_BYTES_PER_VOXEL + 3 * terms.saturating_sub(1) as u64;
         budget.check(
             format!("the completion rule's sweeps over {:?} voxels", self.dims),
-            crate::MemoryBudget::bytes_of(self.len() as u64, RULE_BYTES_PER_VOXEL),
+            crate::MemoryBudget::bytes_of(self.len() as u64, per_voxel),
             "crop the scene, raise --max-memory, or keep all the network predicts (--keep all)",
         )?;
         Ok(())
@@ -442,6 +544,16 @@ mod tests {
     /// The rule voxel by voxel: walk both ways along every direction to the first voxel the input
     /// holds.
     fn reference(rule: &CompletionRule, prediction: &TsdfVolume, input: &TsdfVolume) -> Vec<[i32; 3]> {
+        reference_with(rule, prediction, input, &rustc_hash::FxHashMap::default())
+    }
+
+    /// [`reference`] with occupancy probabilities for the `conf` test.
+    fn reference_with(
+        rule: &CompletionRule,
+        prediction: &TsdfVolume,
+        input: &TsdfVolume,
+        probability: &rustc_hash::FxHashMap<[i32; 3], f32>,
+    ) -> Vec<[i32; 3]> {
         let predicted: Vec<[i32; 3]> = prediction.observed_voxels();
         let (lo, hi) = predicted.iter().fold(([i32::MAX; 3], [i32::MIN; 3]), |(lo, hi), v| {
             ([0, 1, 2].map(|k| lo[k].min(v[k])), [0, 1, 2].map(|k| hi[k].max(v[k])))
@@ -483,14 +595,12 @@ mod tests {
                         }
                     })
                 };
-                let (gap, reach) =
-                    (rule.gap_m.map(|m| passes(RuleKind::Gap, m / vs)), rule.reach_m.map(|m| passes(RuleKind::Reach, m / vs)));
                 input.get(v) != VoxelValue::Unobserved
-                    || if rule.any {
-                        gap.unwrap_or(false) || reach.unwrap_or(false)
-                    } else {
-                        gap.unwrap_or(true) && reach.unwrap_or(true)
-                    }
+                    || rule.terms.iter().any(|t| {
+                        t.gap_m.is_none_or(|m| passes(RuleKind::Gap, m / vs))
+                            && t.reach_m.is_none_or(|m| passes(RuleKind::Reach, m / vs))
+                            && t.conf.is_none_or(|p| probability.get(&v).is_some_and(|&q| q >= p))
+                    })
             })
             .collect();
         // Then the voxels that close a kept completion voxel's surface.
@@ -519,7 +629,7 @@ mod tests {
     #[test]
     fn sweeps_match_the_voxel_by_voxel_walk() {
         let mut rng = crate::rng::SplitMix64::new(7);
-        let (mut removed, mut kept_unobserved) = ([0; 4], [0; 4]);
+        let (mut removed, mut kept_unobserved) = ([0; 8], [0; 8]);
         for case in 0..16 {
             let (mut input, mut pred) = (volume(), volume());
             let size = 6 + (case % 5) as i32 * 3;
@@ -543,11 +653,26 @@ mod tests {
                 }
             }
             let (g, r) = (rule(RuleKind::Gap, 1.5 + case as f32 * 0.7), rule(RuleKind::Reach, 1.2 + case as f32 * 0.5));
-            let both = CompletionRule { gap_m: g.gap_m, reach_m: r.reach_m, any: false };
-            let either = CompletionRule { any: true, ..both };
-            for (k, rule) in [g, r, both, either].into_iter().enumerate() {
-                let (kept, stats) = rule.apply(&pred, &input, &Default::default()).unwrap();
-                let want = reference(&rule, &pred, &input);
+            let both = CompletionRule { terms: vec![RuleTerm { reach_m: r.terms[0].reach_m, ..g.terms[0] }] };
+            let either = CompletionRule { terms: vec![g.terms[0], r.terms[0]] };
+            // Occupancy probabilities for the conf test, on most predicted voxels.
+            let prob: rustc_hash::FxHashMap<[i32; 3], f32> = pred
+                .observed_voxels()
+                .into_iter()
+                .filter_map(|v| {
+                    let q = rng.unit_f64();
+                    (q < 0.9).then_some((v, (q / 0.9) as f32))
+                })
+                .collect();
+            let conf = RuleTerm { conf: Some(0.7), ..Default::default() };
+            let gap_or_conf = CompletionRule { terms: vec![g.terms[0], conf] };
+            let gap_and_conf = CompletionRule { terms: vec![RuleTerm { conf: Some(0.3), ..g.terms[0] }] };
+            // Bridged, or reachable and likely.
+            let mixed = CompletionRule { terms: vec![g.terms[0], RuleTerm { conf: Some(0.5), ..r.terms[0] }] };
+            let rules = [g, r, both, either, CompletionRule { terms: vec![conf] }, gap_or_conf, gap_and_conf, mixed];
+            for (k, rule) in rules.into_iter().enumerate() {
+                let (kept, stats) = rule.apply_with(&pred, &input, &Default::default(), Some(&prob)).unwrap();
+                let want = reference_with(&rule, &pred, &input, &prob);
                 assert_eq!(kept.observed_voxels(), want, "case {case} {rule}");
                 assert_eq!(stats.removed, pred.observed_voxels().len() - want.len());
                 removed[k] += stats.removed;
@@ -556,6 +681,25 @@ mod tests {
         }
         // Both outcomes occur for both rules.
         assert!(removed.iter().chain(&kept_unobserved).all(|&n| n > 100), "{removed:?} {kept_unobserved:?}");
+        // `|` keeps a superset of the gap rule's voxels, `,` a subset.
+        assert!(kept_unobserved[5] > kept_unobserved[0] && kept_unobserved[6] < kept_unobserved[0]);
+        assert!(kept_unobserved[7] > kept_unobserved[0] && kept_unobserved[7] < kept_unobserved[3]);
+    }
+
+    #[test]
+    fn conf_needs_probabilities_and_only_a_joined_or_stops_pruning() {
+        let (input, pred) = floor_scene();
+        let either = CompletionRule::parse("gap:4|conf:0.9").unwrap().expect("a rule");
+        assert!(matches!(either.apply(&pred, &input, &Default::default()), Err(CompletionRuleError::NoProbabilities)));
+        assert!(!either.prunes() && !CompletionRule::parse("conf:0.5").unwrap().unwrap().prunes());
+        assert!(CompletionRule::parse("gap:4,conf:0.5").unwrap().unwrap().prunes());
+        assert!(CompletionRule::parse("gap:4|reach:1").unwrap().unwrap().prunes());
+        // Everything the network is sure of survives `|`, even past the wall.
+        let sure: rustc_hash::FxHashMap<[i32; 3], f32> = pred.observed_voxels().into_iter().map(|v| (v, 0.95)).collect();
+        let (_, stats) = either.apply_with(&pred, &input, &Default::default(), Some(&sure)).unwrap();
+        assert!(stats.unobserved_predicted > 0 && stats.removed == 0, "{stats:?}");
+        let region = either.region(&input, [0; 3], [8; 3], &Default::default()).unwrap();
+        assert!(region.iter().all(|&k| k));
     }
 
     /// An observed floor z = 0 over x, y in 0..20 with a 6 × 6 hole, carved air above it, a wall
@@ -633,8 +777,13 @@ mod tests {
         assert_eq!(CompletionRule::parse("gap:2").unwrap(), Some(CompletionRule::single(RuleKind::Gap, 2.0)));
         assert_eq!(CompletionRule::parse("gap:4,reach:1").unwrap().map(|r| r.to_string()), Some("gap:4,reach:1".into()));
         assert_eq!(CompletionRule::parse("reach:0.5").unwrap().map(|r| r.to_string()), Some("reach:0.5".into()));
+        assert_eq!(CompletionRule::parse("gap:4|conf:0.95").unwrap().map(|r| r.to_string()), Some("gap:4|conf:0.95".into()));
         let either = CompletionRule::parse("gap:4|reach:0.25").unwrap().expect("a rule");
-        assert!(either.any && either.to_string() == "gap:4|reach:0.25", "{either:?}");
+        assert!(either.terms.len() == 2 && either.to_string() == "gap:4|reach:0.25", "{either:?}");
+        let mixed = CompletionRule::parse("gap:4|reach:0.5,conf:0.8").unwrap().expect("a rule");
+        assert_eq!(mixed.terms[1], RuleTerm { gap_m: None, reach_m: Some(0.5), conf: Some(0.8) });
+        assert_eq!(mixed.to_string(), "gap:4|reach:0.5,conf:0.8");
+        assert!(mixed.uses_conf() && mixed.prunes());
         for bad in [
             "",
             "gap",
@@ -646,9 +795,13 @@ mod tests {
             "reach:x",
             "gap:1,gap:2",
             "gap:1,",
-            "gap:1|gap:2",
-            "gap:1,reach:1|reach:2",
+            "gap:1,gap:2|reach:2",
+            "gap:1||reach:2",
             "gap:1|",
+            "conf:1",
+            "conf:1.5",
+            "conf:0",
+            "gap:4|conf:0.5,conf:0.6",
         ] {
             assert!(CompletionRule::parse(bad).is_err(), "{bad}");
         }

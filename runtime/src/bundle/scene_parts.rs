@@ -152,7 +152,8 @@ pub fn complete_parts(
         let mut done = complete_anchored(bundle, part, chunk, anchor, rule)?;
         let stats = match rule {
             Some(r) => {
-                let (kept, stats) = r.apply(&done.volume, part, &bundle.budget)?;
+                let prob = r.uses_conf().then(|| super::completion::occupancy_probabilities(&done));
+                let (kept, stats) = r.apply_with(&done.volume, part, &bundle.budget, prob.as_ref())?;
                 done.volume = kept;
                 Some(stats)
             }

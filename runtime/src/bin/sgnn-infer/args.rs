@@ -103,9 +103,11 @@ pub struct CompleteArgs {
     /// the network that keeps only what fills what the cameras missed: `gap:M` (unobserved
     /// space between two observations at most M metres apart along a line) or `reach:M`
     /// (unobserved space within M metres of seen free space with nothing observed in between),
-    /// or both: `gap:M,reach:R` keeps what passes each, `gap:M|reach:R` what passes either
-    /// (quote it in a shell). Both drop geometry past walls and behind observed surfaces; the
-    /// network then skips what the rule would remove (every level is pruned to its region).
+    /// or `conf:P` (the network's occupancy probability at least P), joined by `,` (pass each)
+    /// and `|` (pass either; quote it in a shell): `gap:M,reach:R`, `gap:M|reach:R`,
+    /// `gap:M|reach:R,conf:P`. The geometric tests drop geometry past walls and behind
+    /// observed surfaces; the network then skips what the rule would remove (every level is
+    /// pruned to its region, unless a term is `conf` alone).
     #[arg(long, value_name = "RULE", default_value = DEFAULT_KEEP, value_parser = parse_keep)]
     pub keep: KeepArg,
     /// Add per-vertex glTF attributes `_CONFIDENCE` (occupancy probability) and `_OBSERVED`
@@ -349,7 +351,7 @@ pub struct DemoArgs {
 pub const DEFAULT_KEEP: &str = sgnn_runtime::bundle::DEFAULT_RULE;
 
 /// A completion rule, or none (`all`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct KeepArg(pub Option<sgnn_runtime::bundle::CompletionRule>);
 
 fn parse_keep(text: &str) -> Result<KeepArg, String> {
