@@ -60,11 +60,12 @@ pub const LINE_DIRECTIONS: [[i32; 3]; 13] = [
 pub const RULE_BYTES_PER_VOXEL: u64 = 6;
 
 /// The rule `sgnn-infer complete` applies unless told otherwise (`--keep`): the network's
-/// completion where it fills a gap between observations at most 4 m apart. (`gap:4|reach:0.25`
-/// recovers more of the true surface at the same invented share on synthetic rooms, but leaves
-/// more unverifiable surface on the kitchen and a few vertices outside the demo room:
-/// docs/completion-rules.md.)
-pub const DEFAULT_RULE: &str = "gap:4";
+/// completion where it fills a gap between observations at most 4 m apart, or where seen free
+/// space lies within 0.5 m and the network is at least 80 % sure. (Chosen on validation rooms
+/// and the kitchen with the 3-level model; against `gap:4` alone it recovers more of the true
+/// surface at the same invented share on synthetic rooms, and leaves more unverifiable surface
+/// on the kitchen, within the goal: docs/completion-rules.md.)
+pub const DEFAULT_RULE: &str = "gap:4|reach:0.5,conf:0.8";
 
 /// The longest distance a rule accepts, voxels (run lengths are stored as `u16`).
 pub const MAX_RULE_VOXELS: f32 = 4096.0;
@@ -253,7 +254,7 @@ impl CompletionRule {
 
     /// `prediction` with every voxel removed that the input did not observe and the rule does
     /// not keep, and what was removed. A rule with a `conf` test needs
-    /// [`CompletionRule::apply_with`].
+    /// [`CompletionRule::apply_to`] or [`CompletionRule::apply_with`].
     pub fn apply(
         &self,
         prediction: &TsdfVolume,
@@ -261,6 +262,18 @@ impl CompletionRule {
         budget: &crate::MemoryBudget,
     ) -> Result<(TsdfVolume, RuleStats), CompletionRuleError> {
         self.apply_with(prediction, input, budget, None)
+    }
+
+    /// [`CompletionRule::apply_with`] on a network's completion `done` of `input`, with the
+    /// occupancy probabilities of its finest level for the `conf` tests.
+    pub fn apply_to(
+        &self,
+        done: &super::Completion,
+        input: &TsdfVolume,
+        budget: &crate::MemoryBudget,
+    ) -> Result<(TsdfVolume, RuleStats), CompletionRuleError> {
+        let prob = self.uses_conf().then(|| super::completion::occupancy_probabilities(done));
+        self.apply_with(&done.volume, input, budget, prob.as_ref())
     }
 
     /// [`CompletionRule::apply`] with the network's occupancy probability per voxel for the

@@ -152,8 +152,7 @@ pub fn complete_parts(
         let mut done = complete_anchored(bundle, part, chunk, anchor, rule)?;
         let stats = match rule {
             Some(r) => {
-                let prob = r.uses_conf().then(|| super::completion::occupancy_probabilities(&done));
-                let (kept, stats) = r.apply_with(&done.volume, part, &bundle.budget, prob.as_ref())?;
+                let (kept, stats) = r.apply_to(&done, part, &bundle.budget)?;
                 done.volume = kept;
                 Some(stats)
             }
