@@ -2,10 +2,10 @@
 """Before/after tables from two `sgnn eval` summaries (summary.md) of the same scenes.
 
     scripts/compare_evals.py OLD/summary.md NEW/summary.md [--old-name v1] [--new-name v2]
-                             [--methods sgnn,blended,blended-gap:4] > compare.md
+                             [--methods 'sgnn blended blended-gap:4'] > compare.md
 
 For each section of the summaries (synthetic scenes, real scenes) and each table in it, prints
-the rows of the chosen methods of both summaries, each labelled with its summary's name, plus the
+the rows of the chosen methods (separated by spaces: a rule may hold `,` and `|`) of both summaries, each labelled with its summary's name, plus the
 baselines that do not depend on the model (input, target, poisson) once, from the new summary.
 Cells are copied as printed by `sgnn eval`; a column whose header differs between the two
 summaries is an error (the evaluations would not be comparable).
@@ -55,10 +55,10 @@ def main():
     ap.add_argument("new")
     ap.add_argument("--old-name", default="old")
     ap.add_argument("--new-name", default="new")
-    ap.add_argument("--methods", default="sgnn,blended,blended-gap:4")
+    ap.add_argument("--methods", default="sgnn blended blended-gap:4")
     args = ap.parse_args()
     old, new = parse(args.old), parse(args.new)
-    methods = args.methods.split(",")
+    methods = args.methods.split()
     for section, tables in new.items():
         if section not in old:
             print(f"(section '{section}' only in {args.new}: skipped)", file=sys.stderr)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Renders a scan completed by two bundles side by side, as `complete` writes it by default
-# (2 cm output, `--keep gap:4`), with the input as fused and each bundle's raw network output:
+# (2 cm output, the default `--keep` rule; $OLD_KEEP / $NEW_KEEP name another, e.g. the rule
+# the old bundle shipped with), with the input as fused and each bundle's raw network output:
 #   input (2 cm) · OLD raw (--raw --keep all) · OLD default · NEW raw · NEW default
 # top-down and oblique (`sgnn-infer render`), and a table of what each output holds
 # (observed / completed m², from the completion summaries) in OUT.md.
@@ -22,18 +23,21 @@ infer=${SGNN_INFER:-${CARGO_TARGET_DIR:-target}/release/sgnn-infer}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 "$infer" -q fuse "$scan" -o "$tmp/input.tsdf" --voxel-size 0.02 --frames "$frames" --up "$up"
+keep_old=(); [ -n "${OLD_KEEP:-}" ] && keep_old=(--keep "$OLD_KEEP")
+keep_new=(); [ -n "${NEW_KEEP:-}" ] && keep_new=(--keep "$NEW_KEEP")
 for m in old new; do
-  bundle=$old; [ "$m" = new ] && bundle=$new
+  bundle=$old; keep=("${keep_old[@]}")
+  [ "$m" = new ] && { bundle=$new; keep=("${keep_new[@]}"); }
   vs=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['voxel_size_m'])" "$bundle/manifest.json")
   "$infer" -q complete "$scan" -m "$bundle" -o "$tmp/$m-raw.glb" --frames "$frames" --up "$up" \
     --raw --keep all --voxel-size "$vs" --save-tsdf "$tmp/$m-raw.tsdf" --summary-json "$tmp/$m-raw.json"
-  "$infer" -q complete "$scan" -m "$bundle" -o "$tmp/$m.glb" --frames "$frames" --up "$up" \
+  "$infer" -q complete "$scan" -m "$bundle" -o "$tmp/$m.glb" --frames "$frames" --up "$up" "${keep[@]}" \
     --save-tsdf "$tmp/$m.tsdf" --summary-json "$tmp/$m.json"
 done
 "$infer" -q render "$tmp/input.tsdf" "$tmp/old-raw.tsdf" "$tmp/old.tsdf" "$tmp/new-raw.tsdf" "$tmp/new.tsdf" -o "$png"
-python3 - "$tmp" "$old" "$new" "$scan" "$frames" > "${png%.png}.md" <<'PY'
+python3 - "$tmp" "$old" "$new" "$scan" "$frames" "${OLD_KEEP:-the default rule}" "${NEW_KEEP:-the default rule}" > "${png%.png}.md" <<'PY'
 import json, sys
-tmp, old, new, scan, frames = sys.argv[1:]
+tmp, old, new, scan, frames, old_keep, new_keep = sys.argv[1:]
 def find(d, key):
     """The first value of `key` anywhere in a nested summary."""
     if isinstance(d, dict):
@@ -50,7 +54,7 @@ def find(d, key):
                 return r
     return None
 print(f"# {scan}, frames {frames}: `complete` with two bundles\n")
-print(f"old = `{old}`, new = `{new}`; raw = `--raw --keep all` at the bundle's voxel size, default = 2 cm blended, `--keep gap:4`.\n")
+print(f"old = `{old}` (kept: {old_keep}), new = `{new}` (kept: {new_keep}); raw = `--raw --keep all` at the bundle's voxel size, default = 2 cm blended.\n")
 print("| output | observed m² | completed m² | triangles |")
 print("|---|---:|---:|---:|")
 for name in ["old-raw", "old", "new-raw", "new"]:

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The README's demo picture: the built-in demo scan (120 frames of the handheld loop) as fused ·
 # BUNDLE's raw network output (`--raw --keep all`) · what `complete` writes by default (2 cm,
-# the scan where it observed, `--keep gap:4`), top-down and oblique (`sgnn-infer render`).
+# the scan where it observed, the default `--keep` rule), top-down and oblique (`sgnn-infer render`).
 #
 #   scripts/render_demo.sh BUNDLE OUT.png        e.g. scripts/render_demo.sh models/default docs/images/demo-completion.png
 #
