@@ -114,3 +114,57 @@ fn box_fusion_matches_exact_distance() {
     assert!(n > 600, "only {n} voxels tested");
     assert!(max <= 0.05, "max error {max} voxels");
 }
+
+/// The AVX2 band kernel (where the CPU has it) fuses the same volume, bit for bit, as the
+/// voxel-by-voxel loop: the demo room from its handheld loop, with point-to-plane distances and
+/// carving (the default) and with projective distances alone, at two voxel sizes.
+#[test]
+fn band_kernel_fuses_the_scalar_loops_volume_bit_for_bit() {
+    use sgnn_runtime::fusion::Integrator;
+    use sgnn_runtime::geometry::UpAlignment;
+    use sgnn_runtime::scene::{demo_camera, demo_room, demo_trajectory};
+    let (scene, k) = (demo_room(), demo_camera());
+    let poses = demo_trajectory(120);
+    let images: Vec<_> = poses.iter().step_by(6).map(|p| (scene.render_depth(&k, p, 4.0), *p)).collect();
+    let base = FusionParams::default();
+    for params in
+        [base, FusionParams { point_to_plane: false, carve_free_space: false, ..base }, FusionParams { voxel_size: 0.04, ..base }]
+    {
+        let fuse = |scalar: bool| {
+            let mut integrator = Integrator::new(params, UpAlignment::NONE).expect("params");
+            integrator.force_scalar_band(scalar);
+            for (image, pose) in &images {
+                integrator.integrate(image, &k, pose);
+            }
+            integrator.into_volume()
+        };
+        let (reference, kernel) = (fuse(true), fuse(false));
+        let bits = |v: &TsdfVolume| {
+            let mut blocks: Vec<_> = v
+                .blocks()
+                .iter()
+                .map(|b| {
+                    let band = b.band.as_ref().map(|d| {
+                        (
+                            d.sdf.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                            d.weight.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                        )
+                    });
+                    (b.coord, b.free, band)
+                })
+                .collect();
+            blocks.sort_by_key(|b| b.0);
+            blocks
+        };
+        let (a, b) = (bits(&reference), bits(&kernel));
+        let fused = a.iter().filter(|x| x.2.is_some()).count();
+        eprintln!(
+            "{} m, point-to-plane {}: {} blocks, {fused} with distances",
+            params.voxel_size,
+            params.point_to_plane,
+            a.len()
+        );
+        assert!(fused > 100, "the scene fuses ({fused} band blocks)");
+        assert!(a == b, "the band kernel's volume differs from the scalar loop's");
+    }
+}

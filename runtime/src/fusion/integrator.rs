@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use super::block::{BLOCK_SIZE, Block, block_key};
+use super::block::{BLOCK_SIZE, BandData, Block, block_key};
 use super::block_traversal::{fast_floor, traverse_cells};
 use super::plane_factors::plane_factors;
 use super::{TsdfVolume, VoxelGrid};
@@ -113,6 +113,8 @@ pub struct Integrator {
     over_limit: Option<u64>,
     /// [`Integrator::memory_bytes`], counted once after each frame.
     bytes: u64,
+    /// Update the band voxel by voxel, never with the AVX2 kernel (its reference in tests).
+    scalar_band: bool,
 }
 
 /// Bytes one allocated block takes (its entry, free bits and bookkeeping, and its hash slot).
@@ -272,7 +274,15 @@ impl Integrator {
             memory_limit: u64::MAX,
             over_limit: None,
             bytes: 0,
+            scalar_band: false,
         })
+    }
+
+    /// Updates the truncation band voxel by voxel even where the AVX2 band kernel would run (the
+    /// two give bit-identical volumes; for tests and measurements).
+    #[doc(hidden)]
+    pub fn force_scalar_band(&mut self, scalar: bool) {
+        self.scalar_band = scalar;
     }
 
     /// Limits the memory of the volume to `bytes`: a frame whose new blocks would take the
@@ -443,8 +453,16 @@ impl Integrator {
         }
 
         let color = if p.color { frame.color.as_deref() } else { None };
-        let ctx =
-            FrameContext { frame, color, to_cam, tau_m, trunc: p.truncation_voxels, inv_vs: 1.0 / vs, depth_min: p.depth_min };
+        let ctx = FrameContext {
+            frame,
+            scalar: self.scalar_band,
+            color,
+            to_cam,
+            tau_m,
+            trunc: p.truncation_voxels,
+            inv_vs: 1.0 / vs,
+            depth_min: p.depth_min,
+        };
         self.volume.blocks_mut().par_iter_mut().filter(|b| b.stamp == stamp || b.carve_stamp == stamp).for_each(|block| {
             let mut carve = block.carve_stamp == stamp && !block.all_free();
             if carve && ctx.block_entirely_free(block) {
@@ -652,6 +670,8 @@ fn collect_keys(
 
 struct FrameContext<'a> {
     frame: &'a PreparedFrame,
+    /// Update voxel by voxel even where the AVX2 band kernel runs (the kernel's reference in tests).
+    scalar: bool,
     /// The frame's per-pixel colours, if colour is fused.
     color: Option<&'a [[f32; 3]]>,
     to_cam: VoxelToCamera,
@@ -691,6 +711,20 @@ impl FrameContext<'_> {
         let mut colors = block.color.take();
         let mut updated = false;
         let mut free = block.free;
+        if let Some(frame) = self.kernel_frame().filter(|_| self.color.is_none()) {
+            let o = block.coord.map(|c| (c * BLOCK_SIZE) as f32);
+            let BandData { sdf, weight } = &mut *band;
+            if let Some(u) =
+                super::band_kernel::update_block(&frame, self.to_cam.apply(o), &self.to_cam.a, sdf, weight, &mut free, carve)
+            {
+                updated = u;
+                block.free = free;
+                if updated || band.weight.iter().any(|&w| w > 0.0) {
+                    block.band = Some(band);
+                }
+                return;
+            }
+        }
         self.for_each_voxel(block, |i, p| {
             let Some(px) = self.frame.pixel_at(p) else { return };
             if carve && p[2] >= self.depth_min && self.frame.depth[px] - p[2] > self.tau_m {
@@ -726,10 +760,37 @@ impl FrameContext<'_> {
         }
     }
 
+    /// The frame as the AVX2 band kernel reads it, if this CPU runs it (and the scalar loops are
+    /// not forced).
+    fn kernel_frame(&self) -> Option<super::band_kernel::BandFrame<'_>> {
+        if self.scalar || !super::band_kernel::available() {
+            return None;
+        }
+        let f = self.frame;
+        Some(super::band_kernel::BandFrame {
+            depth: &f.depth,
+            plane: &f.plane,
+            width: f.width,
+            height: f.height,
+            k: f.k,
+            tau_m: self.tau_m,
+            trunc: self.trunc,
+            inv_vs: self.inv_vs,
+            depth_min: self.depth_min,
+        })
+    }
+
     /// Marks voxels seen as free space farther than τ in front of the measured surface (the
     /// caller has tested [`FrameContext::block_entirely_free`]).
     fn carve(&self, block: &mut Block) {
         let mut free = block.free;
+        if let Some(frame) = self.kernel_frame() {
+            let o = block.coord.map(|c| (c * BLOCK_SIZE) as f32);
+            if super::band_kernel::carve_block(&frame, self.to_cam.apply(o), &self.to_cam.a, &mut free).is_some() {
+                block.free = free;
+                return;
+            }
+        }
         self.for_each_voxel(block, |i, p| {
             if p[2] < self.depth_min {
                 return;

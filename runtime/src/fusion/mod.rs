@@ -1,5 +1,6 @@
 //! Sparse TSDF fusion: hashed voxel blocks, projective integration, known-state mask.
 
+mod band_kernel;
 mod block;
 mod block_traversal;
 mod fuse_scan;
