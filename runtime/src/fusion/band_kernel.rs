@@ -30,60 +30,57 @@ const FACTOR: usize = std::mem::offset_of!((f32, f32), 0) / 4;
 const WEIGHT: usize = std::mem::offset_of!((f32, f32), 1) / 4;
 const _: () = assert!(std::mem::size_of::<(f32, f32)>() == 8 && FACTOR + WEIGHT == 1);
 
-/// True if this CPU runs [`update_block`].
-pub(super) fn available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
+impl<'a> BandFrame<'a> {
+    /// This frame for the kernels, if this CPU has AVX2; checked once per frame: the images hold
+    /// `width · height` pixels, whose indices fit the gathers' `i32`.
+    pub(super) fn checked(self) -> Option<CheckedFrame<'a>> {
+        let pixels = self.width * self.height;
+        assert!(self.depth.len() >= pixels && self.plane.len() >= pixels, "band kernel: images smaller than the frame");
+        assert!(pixels <= i32::MAX as usize, "band kernel: {pixels} pixels exceed the gathers' indices");
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Some(CheckedFrame(self));
+        }
+        None
     }
 }
 
-/// Updates the distances and weights of one block whose voxel `(x, y, z)` (local) lies at camera
-/// point `base + a·(x, y, z)` (`a` by rows, camera from local voxel units), and with `carve` its
-/// free-space bits; true if any voxel was updated. `None` if this CPU lacks AVX2 (callers check
-/// [`available`] first).
-pub(super) fn update_block(
-    f: &BandFrame<'_>,
-    base: [f32; 3],
-    a: &[[f32; 3]; 3],
-    sdf: &mut [f32; BLOCK_VOXELS],
-    weight: &mut [f32; BLOCK_VOXELS],
-    free: &mut [u64; 8],
-    carve: bool,
-) -> Option<bool> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if available() {
-            assert!(f.depth.len() >= f.width * f.height && f.plane.len() >= f.width * f.height);
-            assert!(f.width * f.height <= i32::MAX as usize);
-            // SAFETY: AVX2 is present (checked above); every gather reads only lanes whose pixel
-            // index lies inside the image (masked), which the asserts bound by the slices' lengths.
-            return Some(unsafe { update_block_avx2(f, base, a, sdf, weight, free, carve) });
-        }
-    }
-    let _ = (f, base, a, sdf, weight, free, carve);
-    None
-}
+/// A [`BandFrame`] the kernels may run on: AVX2 present, image sizes checked
+/// ([`BandFrame::checked`]).
+pub(super) struct CheckedFrame<'a>(BandFrame<'a>);
 
-/// Sets the free-space bits of one block (`FrameContext::carve`: voxels in front of `depth_min`
-/// excluded, seen more than τ in front of the measured surface); `None` without AVX2.
-pub(super) fn carve_block(f: &BandFrame<'_>, base: [f32; 3], a: &[[f32; 3]; 3], free: &mut [u64; 8]) -> Option<()> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if available() {
-            assert!(f.depth.len() >= f.width * f.height);
-            assert!(f.width * f.height <= i32::MAX as usize);
-            // SAFETY: as in `update_block`.
-            unsafe { carve_block_avx2(f, base, a, free) };
-            return Some(());
-        }
+impl CheckedFrame<'_> {
+    /// Updates the distances and weights of one block whose voxel `(x, y, z)` (local) lies at
+    /// camera point `base + a·(x, y, z)` (`a` by rows, camera from local voxel units), and with
+    /// `carve` its free-space bits; true if any voxel was updated.
+    pub(super) fn update_block(
+        &self,
+        base: [f32; 3],
+        a: &[[f32; 3]; 3],
+        sdf: &mut [f32; BLOCK_VOXELS],
+        weight: &mut [f32; BLOCK_VOXELS],
+        free: &mut [u64; 8],
+        carve: bool,
+    ) -> bool {
+        // SAFETY: a CheckedFrame exists only with AVX2 and checked image sizes; every gather
+        // reads only lanes whose pixel index lies inside the image (masked).
+        #[cfg(target_arch = "x86_64")]
+        return unsafe { update_block_avx2(&self.0, base, a, sdf, weight, free, carve) };
+        #[cfg(not(target_arch = "x86_64"))]
+        unreachable!("no CheckedFrame without AVX2: {:?}", (base, a, sdf.len(), weight.len(), free, carve))
     }
-    let _ = (f, base, a, free);
-    None
+
+    /// Sets the free-space bits of one block (`FrameContext::carve`: voxels in front of
+    /// `depth_min` excluded, seen more than τ in front of the measured surface).
+    pub(super) fn carve_block(&self, base: [f32; 3], a: &[[f32; 3]; 3], free: &mut [u64; 8]) {
+        // SAFETY: as in `update_block`.
+        #[cfg(target_arch = "x86_64")]
+        unsafe {
+            carve_block_avx2(&self.0, base, a, free)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        unreachable!("no CheckedFrame without AVX2: {:?}", (base, a, free))
+    }
 }
 
 /// The eight voxels of row `(ly, lz)`: their camera points, and the pixels they project to with

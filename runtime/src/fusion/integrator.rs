@@ -453,16 +453,24 @@ impl Integrator {
         }
 
         let color = if p.color { frame.color.as_deref() } else { None };
-        let ctx = FrameContext {
-            frame,
-            scalar: self.scalar_band,
-            color,
-            to_cam,
-            tau_m,
-            trunc: p.truncation_voxels,
-            inv_vs: 1.0 / vs,
-            depth_min: p.depth_min,
+        let (trunc, inv_vs, depth_min) = (p.truncation_voxels, 1.0 / vs, p.depth_min);
+        let kernel = if self.scalar_band {
+            None
+        } else {
+            super::band_kernel::BandFrame {
+                depth: &frame.depth,
+                plane: &frame.plane,
+                width: frame.width,
+                height: frame.height,
+                k: frame.k,
+                tau_m,
+                trunc,
+                inv_vs,
+                depth_min,
+            }
+            .checked()
         };
+        let ctx = FrameContext { frame, kernel, color, to_cam, tau_m, trunc, inv_vs, depth_min };
         self.volume.blocks_mut().par_iter_mut().filter(|b| b.stamp == stamp || b.carve_stamp == stamp).for_each(|block| {
             let mut carve = block.carve_stamp == stamp && !block.all_free();
             if carve && ctx.block_entirely_free(block) {
@@ -670,8 +678,9 @@ fn collect_keys(
 
 struct FrameContext<'a> {
     frame: &'a PreparedFrame,
-    /// Update voxel by voxel even where the AVX2 band kernel runs (the kernel's reference in tests).
-    scalar: bool,
+    /// The frame for the AVX2 band kernel, if this CPU runs it and the scalar loops are not
+    /// forced (checked once per frame).
+    kernel: Option<super::band_kernel::CheckedFrame<'a>>,
     /// The frame's per-pixel colours, if colour is fused.
     color: Option<&'a [[f32; 3]]>,
     to_cam: VoxelToCamera,
@@ -711,19 +720,15 @@ impl FrameContext<'_> {
         let mut colors = block.color.take();
         let mut updated = false;
         let mut free = block.free;
-        if let Some(frame) = self.kernel_frame().filter(|_| self.color.is_none()) {
+        if let Some(kernel) = self.kernel.as_ref().filter(|_| self.color.is_none()) {
             let o = block.coord.map(|c| (c * BLOCK_SIZE) as f32);
             let BandData { sdf, weight } = &mut *band;
-            if let Some(u) =
-                super::band_kernel::update_block(&frame, self.to_cam.apply(o), &self.to_cam.a, sdf, weight, &mut free, carve)
-            {
-                updated = u;
-                block.free = free;
-                if updated || band.weight.iter().any(|&w| w > 0.0) {
-                    block.band = Some(band);
-                }
-                return;
+            let updated = kernel.update_block(self.to_cam.apply(o), &self.to_cam.a, sdf, weight, &mut free, carve);
+            block.free = free;
+            if updated || band.weight.iter().any(|&w| w > 0.0) {
+                block.band = Some(band);
             }
+            return;
         }
         self.for_each_voxel(block, |i, p| {
             let Some(px) = self.frame.pixel_at(p) else { return };
@@ -760,36 +765,15 @@ impl FrameContext<'_> {
         }
     }
 
-    /// The frame as the AVX2 band kernel reads it, if this CPU runs it (and the scalar loops are
-    /// not forced).
-    fn kernel_frame(&self) -> Option<super::band_kernel::BandFrame<'_>> {
-        if self.scalar || !super::band_kernel::available() {
-            return None;
-        }
-        let f = self.frame;
-        Some(super::band_kernel::BandFrame {
-            depth: &f.depth,
-            plane: &f.plane,
-            width: f.width,
-            height: f.height,
-            k: f.k,
-            tau_m: self.tau_m,
-            trunc: self.trunc,
-            inv_vs: self.inv_vs,
-            depth_min: self.depth_min,
-        })
-    }
-
     /// Marks voxels seen as free space farther than τ in front of the measured surface (the
     /// caller has tested [`FrameContext::block_entirely_free`]).
     fn carve(&self, block: &mut Block) {
         let mut free = block.free;
-        if let Some(frame) = self.kernel_frame() {
+        if let Some(kernel) = &self.kernel {
             let o = block.coord.map(|c| (c * BLOCK_SIZE) as f32);
-            if super::band_kernel::carve_block(&frame, self.to_cam.apply(o), &self.to_cam.a, &mut free).is_some() {
-                block.free = free;
-                return;
-            }
+            kernel.carve_block(self.to_cam.apply(o), &self.to_cam.a, &mut free);
+            block.free = free;
+            return;
         }
         self.for_each_voxel(block, |i, p| {
             if p[2] < self.depth_min {
