@@ -224,3 +224,51 @@ fn chunked_completion_tiles_without_seams_and_agrees_inside_cores() {
         }
     }
 }
+
+#[test]
+fn the_site_funnel_counts_what_each_stage_kept_and_maps_die_after_their_last_use() {
+    use std::collections::HashSet;
+
+    use sgnn_runtime::bundle::SiteFunnel;
+    let dir = golden_dir();
+    let bundle = Bundle::load(&dir.join("bundle")).expect("golden bundle");
+    let volume = read_tsdf(&dir.join("input.tsdf")).expect("input").volume;
+    let result = bundle.execute(bundle.scene_input(&volume).expect("scene")).expect("execute");
+    let funnel = SiteFunnel::of(&result);
+    // By hand: the kept sites of each stage as sets of coordinates.
+    let parents = |coords: &mut dyn Iterator<Item = [i32; 3]>| -> HashSet<[i32; 3]> {
+        coords.map(|c| c.map(|v| v.div_euclid(2))).collect()
+    };
+    let (set_coords, n) = (
+        |s: &sgnn_runtime::sparse::CoordSet| s.coords().iter().map(|c| [c.x, c.y, c.z]).collect::<Vec<_>>(),
+        result.levels.len(),
+    );
+    let surface = result.surface.as_ref().expect("the golden run reaches the surface");
+    let kept: Vec<HashSet<[i32; 3]>> = (0..=n)
+        .map(|k| match result.levels.get(k) {
+            Some(next) => parents(&mut set_coords(&next.set).into_iter()),
+            None => set_coords(&surface.0).into_iter().collect(),
+        })
+        .collect();
+    assert_eq!(funnel.stages.len(), n + 1, "the dense stage and every level");
+    assert_eq!(funnel.stages[0].candidates, result.dense_dims.iter().product::<usize>());
+    for k in 0..=n {
+        let s = &funnel.stages[k];
+        assert_eq!(s.kept, kept[k].len(), "stage {k} kept");
+        if k > 0 {
+            assert_eq!(s.candidates, result.levels[k - 1].set.len(), "stage {k} candidates");
+        }
+        let dead = (k < n).then(|| {
+            let live = parents(&mut kept[k + 1].iter().copied());
+            kept[k].iter().filter(|c| !live.contains(*c)).count()
+        });
+        assert_eq!(s.dead_ends, dead, "stage {k} dead ends");
+    }
+    assert_eq!(funnel.surface_sites, surface.0.len());
+    assert_eq!(funnel.surface_near, surface.1.iter().filter(|d| d.abs() < 1.0).count());
+    // Each stage's maps are dropped after their last convolution: fewer bytes held at once than
+    // were built (the outputs are pinned by the golden test above).
+    let maps = result.kernel_maps;
+    assert!(maps.builds > 2 && maps.peak_bytes > 0, "{maps:?}");
+    assert!(maps.peak_bytes < maps.built_bytes && maps.bytes == 0, "maps held at once: {maps:?}");
+}

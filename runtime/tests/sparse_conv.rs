@@ -7,7 +7,8 @@ use std::collections::HashMap;
 use sgnn_runtime::SplitMix64;
 use sgnn_runtime::sparse::{
     BatchNorm, COORD_MAX, COORD_MIN, ConvWeights, Coord, CoordError, CoordSet, DenseGrid, KernelMap, KernelMapCache, Linear,
-    RowMap, concat_skip, concat_skip_backward, conv_backward, conv_forward, conv_input_grad, gather_rows, scatter_add_rows,
+    RowMap, concat_skip, concat_skip_backward, conv_backward, conv_forward, conv_forward_from_parents, conv_input_grad,
+    gather_rows, scatter_add_rows,
 };
 
 /// Random coordinate sets: `slab` = surface-like (a few 2-voxel-thick planes), else uniform in a box.
@@ -378,6 +379,28 @@ fn child_expansion_unpooling_and_skip_joins_match_their_definitions() {
     let rhs: f64 = fd.iter().zip(&gd).map(|(a, b)| *a as f64 * *b as f64).sum::<f64>()
         + fs.iter().zip(&gs).map(|(a, b)| *a as f64 * *b as f64).sum::<f64>();
     assert!((lhs - rhs).abs() < 1e-3, "{lhs} vs {rhs}");
+}
+
+#[test]
+fn a_convolution_on_children_reads_their_parents_bit_for_bit() {
+    // The executor's fused expansion: the submanifold convolution of the children, with each
+    // child's features its parent's, computed from the parents' rows without the 8× copy.
+    let mut rng = SplitMix64::new(21);
+    let coarse = CoordSet::new(coords(&mut rng, 2, 150, true), 2).expect("set");
+    let children = coarse.children().expect("children");
+    for (ci, co, bias, relu) in [(5, 7, true, true), (16, 16, false, false), (32, 16, true, false)] {
+        let x = random(&mut rng, coarse.len() * ci);
+        let w = weights(&mut rng, 27, ci, co, bias);
+        let expanded = gather_rows(&x, ci, &RowMap::expansion(coarse.len()));
+        let map = KernelMap::submanifold(&children, 3).expect("map");
+        let want = conv_forward(&expanded, &map, &w, relu).expect("expanded");
+        let got = conv_forward_from_parents(&x, map, &w, relu).expect("from parents");
+        assert_eq!(got.len(), want.len());
+        assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "C {ci} → {co}: bit-identical");
+        let short = &x[..x.len() - ci];
+        let map = KernelMap::submanifold(&children, 3).expect("map");
+        assert!(conv_forward_from_parents(short, map, &w, relu).is_err(), "a parent row missing is an error");
+    }
 }
 
 #[test]

@@ -127,9 +127,7 @@ impl Bundle {
                     let at = keep.map(|k| (k, origin));
                     self.run_steps(steps, &mut chunk_regs, &mut None, &free_space, [chunk; 3], &mut r, &chunk_maps, at)?;
                     let st = chunk_maps.stats();
-                    out.kernel_maps.builds += st.builds;
-                    out.kernel_maps.hits += st.hits;
-                    out.kernel_maps.build_seconds += st.build_seconds;
+                    out.kernel_maps.then(&st);
                     let inside = |c: &Coord, stride: i32| {
                         let g = [c.x * stride + origin[0], c.y * stride + origin[1], c.z * stride + origin[2]];
                         (0..3).all(|k| g[k] >= core_lo[k] && g[k] < core_lo[k] + core as i32 && (g[k] as usize) < dims[k])

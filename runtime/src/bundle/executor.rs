@@ -6,7 +6,10 @@ use std::time::Instant;
 
 use super::program::{Program, RegId, Step};
 use super::{Bundle, ConvKind, FREE_SPACE_CHANNELS, FreeSpaceGrid, PlanOp, SceneInput};
-use crate::sparse::{CacheStats, Coord, CoordError, CoordSet, KernelMapCache, RowMap, concat_skip, conv_forward, gather_rows};
+use crate::sparse::{
+    CacheStats, Coord, CoordError, CoordSet, KernelMapCache, RowMap, concat_skip, conv_forward, conv_forward_from_parents,
+    gather_rows,
+};
 
 /// The rows to keep: `logit > threshold`, at most `max` (highest logits first, ties by row; 0 =
 /// no limit), returned in row order. The one pruning rule of training (threshold 0, SG-NN's
@@ -79,8 +82,21 @@ pub struct PlanResult {
 }
 
 pub(super) enum Reg {
-    Sparse { set: Arc<CoordSet>, c: usize, data: Vec<f32> },
-    Dense { c: usize, data: Vec<f32> },
+    Sparse {
+        set: Arc<CoordSet>,
+        c: usize,
+        data: Vec<f32>,
+    },
+    /// The children of `parents`' sites (`set`), each with its parent's `c` features, for the
+    /// one convolution that reads them ([`Program`]'s fused expansions).
+    Expanded {
+        set: Arc<CoordSet>,
+        parents: Vec<f32>,
+    },
+    Dense {
+        c: usize,
+        data: Vec<f32>,
+    },
 }
 
 impl Bundle {
@@ -200,6 +216,19 @@ impl Bundle {
                     let set = Arc::new(CoordSet::new(s, 1)?);
                     (*o, Reg::Sparse { set, c: 1, data: v })
                 }
+                Step::Conv { input: r, out: o, kind: ConvKind::Submanifold, weights, relu }
+                    if matches!(regs.get(*r), Some(Some(Reg::Expanded { .. }))) =>
+                {
+                    // A fused expansion: the children's map reads the parents' rows.
+                    let Some(Reg::Expanded { set, parents }) = regs[*r].take() else { return Err(missing(*r)) };
+                    let y = if set.is_empty() {
+                        Vec::new()
+                    } else {
+                        let map = maps.submanifold_once(&set, 3).ok_or_else(|| err("no kernel map".into()))?;
+                        conv_forward_from_parents(&parents, map, weights, *relu).map_err(|e| err(e.to_string()))?
+                    };
+                    (*o, Reg::Sparse { set, c: weights.c_out, data: y })
+                }
                 Step::Conv { input: r, out: o, kind, weights, relu } => {
                     let (set, _, x) = sparse_register(p, i, regs, *r)?;
                     let out_set = match kind {
@@ -214,7 +243,16 @@ impl Bundle {
                             ConvKind::Down => maps.down(&set, &out_set),
                         }
                         .ok_or_else(|| err("no kernel map".into()))?;
-                        conv_forward(x, &map, weights, *relu).map_err(|e| err(e.to_string()))?
+                        let y = conv_forward(x, &map, weights, *relu).map_err(|e| err(e.to_string()))?;
+                        if p.map_dies[i] {
+                            // No later step uses this map: memory peaks at the maps in use.
+                            drop(map);
+                            match kind {
+                                ConvKind::Submanifold => maps.forget_submanifold(&set, 3),
+                                ConvKind::Down => maps.forget_down(&set, &out_set),
+                            }
+                        }
+                        y
                     };
                     (*o, Reg::Sparse { set: out_set, c: weights.c_out, data: y })
                 }
@@ -257,6 +295,17 @@ impl Bundle {
                     let (fine, _, _) = sparse_register(p, i, regs, *like)?;
                     let map = RowMap::parents(&fine, &coarse).ok_or_else(|| err("a fine site has no parent".into()))?;
                     (*o, Reg::Sparse { set: fine, c, data: gather_rows(x, c, &map) })
+                }
+                Step::Expand { input: r, out: o } if p.fused_expand[i] => {
+                    let (set, _, x) = take(regs, *r, false)?;
+                    // Children's coordinates (16 B); their features stay their parents' rows.
+                    let bytes = crate::MemoryBudget::bytes_of(set.len() as u64 * 8, 16);
+                    self.budget.check(
+                        format!("expanding {} kept sites into {} children", set.len(), 8 * set.len()),
+                        bytes,
+                        "complete the scene in chunks (--chunk 128), raise --occupancy-threshold, or raise --max-memory",
+                    )?;
+                    (*o, Reg::Expanded { set: Arc::new(set.children()?), parents: x })
                 }
                 Step::Expand { input: r, out: o } => {
                     let (set, c, x) = sparse_register(p, i, regs, *r)?;

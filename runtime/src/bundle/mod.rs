@@ -16,6 +16,7 @@ mod keep_mask;
 mod manifest;
 mod program;
 mod scene_parts;
+mod site_funnel;
 mod weights;
 
 pub use blend::{BlendError, BlendStats, annotate_blended, blend_completion, voxel_ratio};
@@ -39,4 +40,5 @@ pub use manifest::{
 };
 pub use program::Program;
 pub use scene_parts::{PART_GAP_M, PartsCompletion, PartsError, complete_parts, split_parts};
+pub use site_funnel::{SiteFunnel, StageSites};
 pub use weights::Weights;

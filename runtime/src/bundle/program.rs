@@ -43,6 +43,29 @@ pub(super) enum Step {
     SurfaceOutput { sdf: RegId },
 }
 
+impl Step {
+    /// The registers the step reads (a register read twice counts twice).
+    fn reads(&self) -> Vec<RegId> {
+        match self {
+            Step::Stage(_) | Step::Input { .. } => vec![],
+            Step::Conv { input, .. }
+            | Step::Affine { input, .. }
+            | Step::Expand { input, .. }
+            | Step::Linear { input, .. }
+            | Step::ToDense { input, .. }
+            | Step::Dense { input, .. } => vec![*input],
+            Step::Add { a, b, .. } => vec![*a, *b],
+            Step::Concat { inputs, .. } => inputs.clone(),
+            Step::Unpool { input, like, .. } => vec![*input, *like],
+            Step::Sparsify { logits, inputs, .. } => std::iter::once(*logits).chain(inputs.iter().copied()).collect(),
+            Step::Prune { logits, input, .. } => vec![*logits, *input],
+            Step::Skip { input, skip, .. } => vec![*input, *skip],
+            Step::LevelOutput { occ, sdf, .. } => vec![*occ, *sdf],
+            Step::SurfaceOutput { sdf } => vec![*sdf],
+        }
+    }
+}
+
 /// A compiled plan.
 #[derive(Clone, Debug)]
 pub struct Program {
@@ -54,6 +77,10 @@ pub struct Program {
     pub(super) frees: Vec<Vec<RegId>>,
     /// The last step reading each register (its defining step if none reads it).
     pub(super) last_use: Vec<usize>,
+    /// Per step, true for the last convolution using its kernel map (dropped after it).
+    pub(super) map_dies: Vec<bool>,
+    /// Per step, true for an expansion fused into the one convolution reading it.
+    pub(super) fused_expand: Vec<bool>,
     /// Channels of the dense stage's outputs: occupancy, distance, features.
     pub(super) dense_outputs: [usize; 3],
 }
@@ -284,7 +311,43 @@ impl Program {
         for (r, &last) in last_use.iter().enumerate() {
             frees[last].push(r);
         }
-        Ok(Program { steps, slots: b.slots, names: b.names, frees, last_use, dense_outputs })
+        // A kernel map is identified by its sets and kind; the last convolution using it drops
+        // it from the cache.
+        let map_of = |step: &Step| match step {
+            Step::Conv { input, out, kind, .. } => match (b.slots[*input], b.slots[*out]) {
+                (Slot::Sparse { set: a, .. }, Slot::Sparse { set: o, .. }) => Some((a, o, *kind == ConvKind::Down)),
+                _ => None,
+            },
+            _ => None,
+        };
+        let mut map_dies = vec![false; steps.len()];
+        let mut seen = std::collections::HashSet::new();
+        for (i, step) in steps.iter().enumerate().rev() {
+            if let Some(key) = map_of(step) {
+                map_dies[i] = seen.insert(key);
+            }
+        }
+        // An expansion read only by one submanifold convolution is fused into it: the
+        // convolution reads the parents' rows instead of eight copies of each.
+        let mut readers = vec![0usize; b.slots.len()];
+        for step in &steps {
+            for r in step.reads() {
+                readers[r] += 1;
+            }
+        }
+        let fused_expand: Vec<bool> = steps
+            .iter()
+            .map(|step| match step {
+                Step::Expand { out, .. } => {
+                    readers[*out] == 1
+                        && steps
+                            .iter()
+                            .any(|s| matches!(s, Step::Conv { input, kind: ConvKind::Submanifold, .. } if input == out))
+                }
+                _ => false,
+            })
+            .collect();
+        Ok(Program { steps, slots: b.slots, names: b.names, frees, last_use, map_dies, fused_expand, dense_outputs })
     }
 
     /// Registers in the program.

@@ -238,9 +238,7 @@ fn merge(input: &TsdfVolume, parts: Vec<Completion>) -> Result<Completion, Compl
                 None => result.stages.push((name, s)),
             }
         }
-        result.kernel_maps.builds += r.kernel_maps.builds;
-        result.kernel_maps.hits += r.kernel_maps.hits;
-        result.kernel_maps.build_seconds += r.kernel_maps.build_seconds;
+        result.kernel_maps.then(&r.kernel_maps);
     }
     let set = |coords: Vec<Coord>, stride: u32| {
         CoordSet::new(coords, stride).map(std::sync::Arc::new).map_err(|e| CompleteError::Execute(e.into()))

@@ -26,6 +26,25 @@ pub struct CacheStats {
     pub builds: usize,
     /// Seconds spent building maps.
     pub build_seconds: f64,
+    /// Bytes of the maps cached now.
+    pub bytes: usize,
+    /// The most bytes cached at once.
+    pub peak_bytes: usize,
+    /// Bytes of every map built (the peak if none were ever dropped).
+    pub built_bytes: usize,
+}
+
+impl CacheStats {
+    /// Adds the figures of a cache used after this one (chunks, scene parts): counts and bytes
+    /// built add up, the peak is the larger one.
+    pub fn then(&mut self, later: &CacheStats) {
+        self.hits += later.hits;
+        self.builds += later.builds;
+        self.build_seconds += later.build_seconds;
+        self.built_bytes += later.built_bytes;
+        self.peak_bytes = self.peak_bytes.max(later.peak_bytes);
+        self.bytes = later.bytes;
+    }
 }
 
 /// A cache of kernel maps keyed by [`MapKey`] (thread-safe).
@@ -50,8 +69,15 @@ impl KernelMapCache {
         }
         let map = Arc::new(build()?);
         let mut guard = self.maps.lock().unwrap_or_else(|e| e.into_inner());
-        guard.1.builds += 1;
-        guard.1.build_seconds += map.build_seconds();
+        let stats = &mut guard.1;
+        stats.builds += 1;
+        stats.build_seconds += map.build_seconds();
+        if !guard.0.contains_key(&key) {
+            let stats = &mut guard.1;
+            stats.bytes += map.heap_bytes();
+            stats.built_bytes += map.heap_bytes();
+            stats.peak_bytes = stats.peak_bytes.max(stats.bytes);
+        }
         Some(guard.0.entry(key).or_insert(map).clone())
     }
 
@@ -72,9 +98,40 @@ impl KernelMapCache {
         self.maps.lock().unwrap_or_else(|e| e.into_inner()).1
     }
 
+    /// The submanifold map of `set`, built for one use and not cached (its build and its bytes
+    /// are counted as if it were held until the caller drops it right after the use).
+    pub fn submanifold_once(&self, set: &CoordSet, kernel: u32) -> Option<KernelMap> {
+        let map = KernelMap::submanifold(set, kernel)?;
+        let mut guard = self.maps.lock().unwrap_or_else(|e| e.into_inner());
+        let stats = &mut guard.1;
+        stats.builds += 1;
+        stats.build_seconds += map.build_seconds();
+        stats.built_bytes += map.heap_bytes();
+        stats.peak_bytes = stats.peak_bytes.max(stats.bytes + map.heap_bytes());
+        Some(map)
+    }
+
+    /// Drops the submanifold map of `set`, if cached (e.g. after its last use).
+    pub fn forget_submanifold(&self, set: &CoordSet, kernel: u32) {
+        self.forget(MapKey { input: set.id(), output: set.id(), kind: MapKind::Submanifold { kernel } });
+    }
+
+    /// Drops the strided map from `fine` to `coarse`, if cached.
+    pub fn forget_down(&self, fine: &CoordSet, coarse: &CoordSet) {
+        self.forget(MapKey { input: fine.id(), output: coarse.id(), kind: MapKind::Down });
+    }
+
+    fn forget(&self, key: MapKey) {
+        let mut guard = self.maps.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(m) = guard.0.remove(&key) {
+            guard.1.bytes -= m.heap_bytes();
+        }
+    }
+
     /// Drops every map (e.g. between scenes).
     pub fn clear(&mut self) {
         let mut guard = self.maps.lock().unwrap_or_else(|e| e.into_inner());
         guard.0.clear();
+        guard.1.bytes = 0;
     }
 }

@@ -20,7 +20,10 @@ mod row_kernel;
 mod rows;
 
 pub use batch_norm::BatchNorm;
-pub use conv::{ConvGrads, ConvWeights, SparseConvError, conv_backward, conv_forward, conv_input_grad, conv_weight_grad};
+pub use conv::{
+    ConvGrads, ConvWeights, SparseConvError, conv_backward, conv_forward, conv_forward_from_parents, conv_input_grad,
+    conv_weight_grad,
+};
 pub use coord::{BATCH_BITS, COORD_MAX, COORD_MIN, Coord, CoordError, MAX_BATCH, sort_for_locality};
 pub use coord_set::CoordSet;
 pub use dense_grid::{DenseGrid, DenseGridError};

@@ -5,8 +5,8 @@ use std::time::Instant;
 use anyhow::Context;
 use serde_json::json;
 use sgnn_runtime::bundle::{
-    Bundle, PART_GAP_M, annotate_blended, annotate_mesh, blend_completion, complete_parts, input_surface_areas, surface_areas,
-    voxel_ratio,
+    Bundle, PART_GAP_M, SiteFunnel, annotate_blended, annotate_mesh, blend_completion, complete_parts, input_surface_areas,
+    surface_areas, voxel_ratio,
 };
 use sgnn_runtime::fusion::{FusionParams, fuse_scan_multi_within};
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
@@ -169,7 +169,16 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     }
     spin.finish_and_clear();
     let r = &done.result;
-    let per_level: Vec<String> = r.levels.iter().map(|l| format!("{}: {} candidates", l.level, l.set.len())).collect();
+    let funnel = SiteFunnel::of(r);
+    let mut per_level: Vec<String> = funnel
+        .stages
+        .iter()
+        .map(|s| {
+            let dead = s.dead_ends.map_or(String::new(), |d| format!(", {d} dead ends"));
+            format!("{} (stride {}): {} → {} kept{dead}", s.stage, s.stride, s.candidates, s.kept)
+        })
+        .collect();
+    per_level.push(format!("surface: {} sites, {} within a voxel of it", funnel.surface_sites, funnel.surface_near));
     let surface = r.surface.as_ref().map_or(0, |(s, _)| s.len());
     let mut rows = vec![
         ("input", source.clone()),
@@ -197,7 +206,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
                 ),
             },
         ),
-        ("levels", per_level.join(", ")),
+        ("sites", per_level.join("; ")),
         ("up", up_choice.as_ref().map_or_else(|| "as fused in the .tsdf".into(), UpChoice::text)),
         (
             "colour",
@@ -210,8 +219,12 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         (
             "kernel maps",
             format!(
-                "{} built in {:.3} s (part of the stage times), {} reuses",
-                r.kernel_maps.builds, r.kernel_maps.build_seconds, r.kernel_maps.hits
+                "{} built in {:.3} s (part of the stage times), {} reuses; {} at most held at once ({} built)",
+                r.kernel_maps.builds,
+                r.kernel_maps.build_seconds,
+                r.kernel_maps.hits,
+                mib(Some(r.kernel_maps.peak_bytes as u64)),
+                mib(Some(r.kernel_maps.built_bytes as u64))
             ),
         ),
         ("predicted", format!("{surface} voxels at full resolution")),
@@ -281,6 +294,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "up": up_choice.as_ref().map(UpChoice::json),
             "occupancy_logit_threshold": m.occupancy_logit_threshold,
             "levels": r.levels.iter().map(|l| json!({"level": l.level, "candidates": l.set.len()})).collect::<Vec<_>>(),
+            "sites": funnel,
             "predicted_voxels": surface,
             "keep": rule.as_ref().map_or("all".to_string(), |(r, _)| r.to_string()),
             "rule_removed_voxels": rule.as_ref().map(|(_, g)| g.removed),
@@ -290,7 +304,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "observed_area_m2": areas.observed_m2,
             "completed_area_m2": areas.completed_m2,
             "stages": r.stages.iter().map(|(n, s)| json!({"stage": n, "seconds": s})).collect::<Vec<_>>(),
-            "kernel_maps": json!({"built": r.kernel_maps.builds, "reused": r.kernel_maps.hits, "build_seconds": r.kernel_maps.build_seconds}),
+            "kernel_maps": json!({"built": r.kernel_maps.builds, "reused": r.kernel_maps.hits, "build_seconds": r.kernel_maps.build_seconds, "peak_bytes": r.kernel_maps.peak_bytes, "built_bytes": r.kernel_maps.built_bytes}),
             "seconds_load_model": seconds_load_model,
             "seconds_input": seconds_input,
             "seconds_network": seconds_complete,
