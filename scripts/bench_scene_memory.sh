@@ -46,7 +46,11 @@ for t in $TILES; do
       b=${spec#*=}
       json=$OUT/$name-$t-$mode.json
       echo "== $name, $t tiles, $mode" >&2
-      "$b" -q complete "$tsdf" -m "$bundle" -o "$OUT/$name-$t-$mode.glb" "${chunk[@]}" --summary-json "$json"
+      rm -f "$json"
+      if ! "$b" -q complete "$tsdf" -m "$bundle" -o "$OUT/$name-$t-$mode.glb" "${chunk[@]}" --summary-json "$json" 2> "$OUT/err.txt"; then
+        cat "$OUT/err.txt" >&2
+        json="failed: $(tail -n1 "$OUT/err.txt" | tr '|' '/')"
+      fi
       rows+=("$name|$t|$mode|$json")
     done
   done
@@ -56,7 +60,10 @@ import json, os, sys
 out, src, bundle, *rows = sys.argv[1:]
 recs = []
 for r in rows:
-    name, tiles, mode, path = r.split("|")
+    name, tiles, mode, path = r.split("|", 3)
+    if path.startswith("failed: "):
+        recs.append(dict(name=name, tiles=tiles, mode=mode, failed=path[8:]))
+        continue
     d = json.load(open(path))
     recs.append(dict(name=name, tiles=tiles, mode=mode, sites=d["input_sites"], voxels=d["predicted_voxels"],
                      net=d["seconds_network"], total=d["seconds"], rss=d["peak_rss_bytes"] / 2**20,
@@ -67,12 +74,15 @@ lines = [f"# Scene size vs time and memory ({os.popen('date -u +%F').read().stri
          "| binary | tiles | mode | input sites | predicted voxels | network s | total s | kernel maps held at most MiB | peak RSS MiB |",
          "|---|---|---|---:|---:|---:|---:|---:|---:|"]
 for r in recs:
+    if "failed" in r:
+        lines.append(f"| {r['name']} | {r['tiles']} | {r['mode']} | – | – | – | – | – | failed: {r['failed']} |")
+        continue
     maps = f"{r['maps']:.0f}" if r["maps"] else "–"
     lines.append(f"| {r['name']} | {r['tiles']} | {r['mode']} | {r['sites']:,} | {r['voxels']:,} | {r['net']:.2f} | {r['total']:.2f} | {maps} | {r['rss']:.0f} |")
 lines += ["", "Peak RSS against predicted voxels, least squares over the tiles (MiB = intercept + slope · voxels):", "",
           "| binary | mode | intercept MiB | slope MiB per million predicted voxels |", "|---|---|---:|---:|"]
 for key in sorted({(r["name"], r["mode"]) for r in recs}):
-    pts = [(r["voxels"] / 1e6, r["rss"]) for r in recs if (r["name"], r["mode"]) == key]
+    pts = [(r["voxels"] / 1e6, r["rss"]) for r in recs if (r["name"], r["mode"]) == key and "failed" not in r]
     if len(pts) < 2:
         continue
     n = len(pts); mx = sum(p[0] for p in pts) / n; my = sum(p[1] for p in pts) / n

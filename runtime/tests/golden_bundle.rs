@@ -200,6 +200,17 @@ fn chunked_completion_tiles_without_seams_and_agrees_inside_cores() {
         both.len()
     );
     assert!(!b.is_empty());
+    // The encoder runs in chunks too, exactly: the levels computed on the whole scene from its
+    // outputs (all but the last) are bit for bit the unchunked run's.
+    assert!(bundle.encoder_chunk_layout(chunk).is_some(), "the tiny bundle's encoder is chunked at {chunk}");
+    let (wl, pl) = (&whole.result.levels, &parts.result.levels);
+    assert!(wl.len() >= 2, "a level before the chunked ones");
+    for k in 0..wl.len() - 1 {
+        assert_eq!(wl[k].set.coords(), pl[k].set.coords(), "level {} sites", wl[k].level);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&wl[k].occ), bits(&pl[k].occ), "level {} occupancy", wl[k].level);
+        assert_eq!(bits(&wl[k].sdf), bits(&pl[k].sdf), "level {} distances", wl[k].level);
+    }
     // Agreement by distance from the nearest core border (scene-local coordinates).
     let border = |v: &[i32; 3]| {
         (0..3)

@@ -242,7 +242,7 @@ pub fn annotate_blended(mesh: &mut crate::mesh::TriMesh, done: &super::Completio
     for p in &mesh.positions {
         let seen = edge_voxels(*p, vf).iter().all(|&v| stats.from_scan(blended, v));
         observed.push(if seen { 1.0 } else { 0.0 });
-        let c = if seen { 1.0 } else { prob.get(&p.map(|c| (c / vc).round() as i32)).copied().unwrap_or(0.0) };
+        let c = if seen { 1.0 } else { prob(p.map(|c| (c / vc).round() as i32)).unwrap_or(0.0) };
         confidence.push(c);
     }
     mesh.scalars.push(("CONFIDENCE".into(), confidence));

@@ -1,15 +1,20 @@
 //! Completion in overlapping chunks, for scenes too large for one pass.
 //!
-//! The encoder, the dense coarse stage and every refinement level but the last run on the whole
-//! scene: they work on the input's sites and on coarse grids, which are small, and their receptive
-//! fields are wide (the dense stage's spans the whole grid; a coarse level's FCN reaches hundreds
-//! of voxels), so chunking them would change predictions far from any border. The last
-//! refinement level and the surface prediction — the two finest resolutions, whose candidate sets
-//! dominate memory — run chunk by chunk: the grid is tiled into cores of `chunk − 2·margin` voxels, each run with `margin`
+//! The dense coarse stage and every refinement level but the last run on the whole scene: they
+//! work on coarse grids, which are small, and their receptive fields are wide (the dense stage's
+//! spans the whole grid; a coarse level's FCN reaches hundreds of voxels), so chunking them would
+//! change predictions far from any border. The last refinement level and the surface
+//! prediction — the two finest resolutions, whose candidate sets dominate memory — run chunk by
+//! chunk: the grid is tiled into cores of `chunk − 2·margin` voxels, each run with `margin`
 //! voxels of context on every side, keeping the predictions inside its core. Cores are disjoint,
 //! so there are no duplicate or missing voxels at seams; chunk origins are multiples of the
 //! network's size multiple, so every level sees the same sites as in an unchunked run, and away
 //! from core borders (farther than the sparse receptive field) the output is the unchunked one.
+//!
+//! The encoder works at the input's full resolution, but its receptive field is a few voxels:
+//! it runs chunk by chunk too, with a margin that covers its whole reach
+//! ([`Bundle::encoder_chunk_layout`]), so what it hands to the coarse stages is bit for bit the
+//! unchunked run's while its kernel maps and activations stay the size of a chunk.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -44,7 +49,122 @@ pub fn complete_volume_chunked(bundle: &Bundle, input: &TsdfVolume, chunk: usize
     super::completion::complete_anchored(bundle, input, Some(chunk), None, None)
 }
 
+/// Adds a chunk's seconds per stage to `out`'s.
+fn add_stages(out: &mut PlanResult, stages: Vec<(String, f64)>) {
+    for (name, s) in stages {
+        match out.stages.iter_mut().find(|(n, _)| *n == name) {
+            Some(e) => e.1 += s,
+            None => out.stages.push((name, s)),
+        }
+    }
+}
+
 impl Bundle {
+    /// How [`Bundle::execute_chunked`] tiles the encoder for chunks of `chunk` voxels: `(margin,
+    /// core)`, the margin the encoder's receptive field needs (rounded up to the grid multiple)
+    /// and the core it leaves; `None` if the encoder runs on the whole scene (its plan is not
+    /// local, or its reach leaves no core).
+    pub fn encoder_chunk_layout(&self, chunk: usize) -> Option<(usize, usize)> {
+        let multiple = self.size_multiple();
+        let (_, radius) = self.program.local_prefix()?;
+        let margin = radius.div_ceil(multiple).max(1) * multiple;
+        (chunk > 2 * margin).then(|| (margin, chunk - 2 * margin))
+    }
+
+    /// Runs the plan's local prefix (the encoder, [`super::Program`]) over the scene in chunks
+    /// of `chunk` voxels with a margin of its receptive field, and leaves in `regs` what the
+    /// rest of the plan reads from it, on the whole scene's site sets in the order an unchunked
+    /// run makes them, bit for bit what that run computes. Returns the step to go on from, or
+    /// the input back if the plan's prefix is not local or its reach does not fit the chunk.
+    #[allow(clippy::too_many_arguments)]
+    fn encoder_in_chunks(
+        &self,
+        regs: &mut [Option<Reg>],
+        sites: Vec<Coord>,
+        tsdf: Vec<f32>,
+        free_space: &super::FreeSpaceGrid,
+        dims: [usize; 3],
+        chunk: usize,
+        out: &mut PlanResult,
+    ) -> Result<Result<usize, (Vec<Coord>, Vec<f32>)>, ExecuteError> {
+        let (Some((end, _)), Some((margin, core))) = (self.program.local_prefix(), self.encoder_chunk_layout(chunk)) else {
+            return Ok(Err((sites, tsdf)));
+        };
+        // Per live register at the prefix's end: stride, channels, sites (whole-grid
+        // coordinates of its stride) and their rows.
+        let mut merged: BTreeMap<RegId, (u32, usize, Vec<Coord>, Vec<f32>)> = BTreeMap::new();
+        let cores = dims.map(|d| d.div_ceil(core));
+        for ci in 0..cores[0] as i32 {
+            for cj in 0..cores[1] as i32 {
+                for ck in 0..cores[2] as i32 {
+                    let core_lo = [ci, cj, ck].map(|k| k * core as i32);
+                    let origin = core_lo.map(|v| v - margin as i32);
+                    let inside =
+                        |p: &Coord, lo: [i32; 3], size: i32| [p.x, p.y, p.z].iter().zip(lo).all(|(&v, l)| v >= l && v < l + size);
+                    if !sites.iter().any(|p| inside(p, core_lo, core as i32)) {
+                        continue;
+                    }
+                    let (mut crop, mut values) = (Vec::new(), Vec::new());
+                    for (p, &v) in sites.iter().zip(&tsdf) {
+                        if inside(p, origin, chunk as i32) {
+                            crop.push(Coord::new(0, p.x - origin[0], p.y - origin[1], p.z - origin[2]));
+                            values.push(v);
+                        }
+                    }
+                    let mut chunk_regs: Vec<Option<Reg>> = (0..self.program.registers()).map(|_| None).collect();
+                    let (maps, mut r) = (KernelMapCache::new(), PlanResult::default());
+                    let mut input = Some((crop, values));
+                    self.run_steps(0..end, &mut chunk_regs, &mut input, free_space, [chunk; 3], &mut r, &maps, None)?;
+                    out.kernel_maps.then(&maps.stats());
+                    add_stages(out, r.stages);
+                    for (id, reg) in chunk_regs.into_iter().enumerate() {
+                        let Some(Reg::Sparse { set, c, data }) = reg else { continue };
+                        let s = set.stride() as i32;
+                        let e = merged.entry(id).or_insert_with(|| (set.stride(), c, Vec::new(), Vec::new()));
+                        for (row, p) in set.coords().iter().enumerate() {
+                            let g = [p.x * s + origin[0], p.y * s + origin[1], p.z * s + origin[2]];
+                            if g.iter().zip(core_lo).all(|(&v, l)| v >= l && v < l + core as i32) {
+                                e.2.push(Coord::new(0, g[0] / s, g[1] / s, g[2] / s));
+                                e.3.extend_from_slice(&data[row * c..(row + 1) * c]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        drop(tsdf);
+        // The whole scene's sets as the unchunked run makes them: the input's, then each
+        // strided convolution's `downsample` of the set before.
+        let max_stride = merged.values().map(|m| m.0).max().unwrap_or(1);
+        let mut sets: BTreeMap<u32, Arc<CoordSet>> = BTreeMap::new();
+        let mut set = Arc::new(CoordSet::new(sites, 1)?);
+        loop {
+            let stride = set.stride();
+            sets.insert(stride, set.clone());
+            if stride >= max_stride {
+                break;
+            }
+            set = Arc::new(set.downsample());
+        }
+        for (id, (stride, c, coords, rows)) in merged {
+            let set = sets.get(&stride).ok_or_else(|| ExecuteError::Input(format!("no site set of stride {stride}")))?;
+            if coords.len() != set.len() {
+                return Err(ExecuteError::Input(format!(
+                    "the chunked encoder produced {} sites of stride {stride}, the scene has {}",
+                    coords.len(),
+                    set.len()
+                )));
+            }
+            let mut data = vec![0.0f32; rows.len()];
+            for (k, p) in coords.iter().enumerate() {
+                let i = set.find(*p).ok_or_else(|| ExecuteError::Input(format!("site {p:?} is not in the scene")))? as usize;
+                data[i * c..(i + 1) * c].copy_from_slice(&rows[k * c..(k + 1) * c]);
+            }
+            regs[id] = Some(Reg::Sparse { set: set.clone(), c, data });
+        }
+        Ok(Ok(end))
+    }
+
     /// [`Bundle::execute`] with the levels after the dense stage run in chunks of `chunk` voxels.
     pub fn execute_chunked(&self, scene: SceneInput, chunk: usize) -> Result<PlanResult, ExecuteError> {
         let SceneInput { sites, tsdf, dims, free_space, keep, .. } = scene;
@@ -66,15 +186,21 @@ impl Bundle {
                 _ => None,
             })
             .ok_or_else(|| ExecuteError::Input("no convolution after the chunk split".into()))?;
-        let maps = KernelMapCache::new();
         let mut regs: Vec<Option<Reg>> = (0..program.registers()).map(|_| None).collect();
         let mut out = PlanResult::default();
         self.check_input(&sites, &tsdf, &free_space, dims)?;
-        let mut input = Some((sites, tsdf));
         let keep = keep.as_deref();
+        // The encoder, whose receptive field is a few voxels, chunk by chunk as well: exactly
+        // (every core sees all of its reach), so its full-resolution maps and activations are
+        // the chunk's size, not the scene's.
+        let (start, mut input) = match self.encoder_in_chunks(&mut regs, sites, tsdf, &free_space, dims, chunk, &mut out)? {
+            Ok(end) => (end, None),
+            Err(whole) => (0, Some(whole)),
+        };
+        let maps = KernelMapCache::new();
         let stopped =
-            self.run_steps(0..split, &mut regs, &mut input, &free_space, dims, &mut out, &maps, keep.map(|k| (k, [0; 3])))?;
-        out.kernel_maps = maps.stats();
+            self.run_steps(start..split, &mut regs, &mut input, &free_space, dims, &mut out, &maps, keep.map(|k| (k, [0; 3])))?;
+        out.kernel_maps.then(&maps.stats());
         if stopped {
             return Ok(out);
         }
@@ -154,12 +280,7 @@ impl Bundle {
                             }
                         }
                     }
-                    for (name, s) in r.stages {
-                        match out.stages.iter_mut().find(|(n, _)| *n == name) {
-                            Some(e) => e.1 += s,
-                            None => out.stages.push((name, s)),
-                        }
-                    }
+                    add_stages(&mut out, r.stages);
                 }
             }
         }

@@ -224,16 +224,17 @@ pub fn predicted_volume(
 }
 
 /// The occupancy probability (sigmoid of the logit) at every candidate voxel of the finest level
-/// that ran, by voxel index on the input's grid.
-pub(super) fn occupancy_probabilities(done: &Completion) -> rustc_hash::FxHashMap<[i32; 3], f32> {
+/// that ran, by voxel index on the input's grid: a lookup in the level's own site set, not a
+/// copy of it.
+pub(super) fn occupancy_probabilities(done: &Completion) -> impl Fn([i32; 3]) -> Option<f32> + '_ {
     let lo = done.origin;
-    let mut prob = rustc_hash::FxHashMap::default();
-    if let Some(level) = done.result.levels.last() {
-        for (c, &l) in level.set.coords().iter().zip(&level.occ) {
-            prob.insert([c.x + lo[0], c.y + lo[1], c.z + lo[2]], 1.0 / (1.0 + (-l).exp()));
-        }
+    let level = done.result.levels.last();
+    move |v: [i32; 3]| {
+        let level = level?;
+        let row = level.set.find(Coord::new(0, v[0] - lo[0], v[1] - lo[1], v[2] - lo[2]))?;
+        let l = level.occ[row as usize];
+        Some(1.0 / (1.0 + (-l).exp()))
     }
-    prob
 }
 
 /// Adds per-vertex `CONFIDENCE` (the occupancy probability, sigmoid of the finest level's logit,
@@ -247,11 +248,9 @@ pub fn annotate_mesh(mesh: &mut crate::mesh::TriMesh, done: &Completion, input: 
     for p in &mesh.positions {
         let q = p.map(|v| v / vs);
         let nearest = q.map(|v| v.round() as i32);
-        let c = prob.get(&nearest).copied().unwrap_or_else(|| {
+        let c = prob(nearest).unwrap_or_else(|| {
             let f = q.map(|v| v.floor() as i32);
-            (0..8)
-                .filter_map(|o| prob.get(&[f[0] + (o & 1), f[1] + ((o >> 1) & 1), f[2] + (o >> 2)]).copied())
-                .fold(0.0, f32::max)
+            (0..8).filter_map(|o| prob([f[0] + (o & 1), f[1] + ((o >> 1) & 1), f[2] + (o >> 2)])).fold(0.0, f32::max)
         });
         confidence.push(c);
         let seen = input.get(nearest).known_state() != crate::fusion::KnownState::Unobserved;

@@ -272,29 +272,29 @@ impl CompletionRule {
         input: &TsdfVolume,
         budget: &crate::MemoryBudget,
     ) -> Result<(TsdfVolume, RuleStats), CompletionRuleError> {
-        let prob = self.uses_conf().then(|| super::completion::occupancy_probabilities(done));
-        self.apply_with(&done.volume, input, budget, prob.as_ref())
+        let prob = super::completion::occupancy_probabilities(done);
+        self.apply_with(&done.volume, input, budget, self.uses_conf().then_some(&prob as &dyn Fn([i32; 3]) -> Option<f32>))
     }
 
     /// [`CompletionRule::apply`] with the network's occupancy probability per voxel for the
-    /// `conf` tests (a voxel missing from the map has probability 0).
+    /// `conf` tests (`None` from it: probability 0, as for a voxel the finest level never had).
     pub fn apply_with(
         &self,
         prediction: &TsdfVolume,
         input: &TsdfVolume,
         budget: &crate::MemoryBudget,
-        probability: Option<&rustc_hash::FxHashMap<[i32; 3], f32>>,
+        probability: Option<&dyn Fn([i32; 3]) -> Option<f32>>,
     ) -> Result<(TsdfVolume, RuleStats), CompletionRuleError> {
         let (vp, vi) = (prediction.grid().voxel_size, input.grid().voxel_size);
         if (vp - vi).abs() > 1e-6 * vp.max(vi) {
             return Err(CompletionRuleError::Grids(vp, vi));
         }
         let tests = self.term_tests(vp)?;
-        let empty = rustc_hash::FxHashMap::default();
-        let probability = match probability {
+        let none = |_: [i32; 3]| None;
+        let probability: &dyn Fn([i32; 3]) -> Option<f32> = match probability {
             Some(p) => p,
             None if self.uses_conf() => return Err(CompletionRuleError::NoProbabilities),
-            None => &empty,
+            None => &none,
         };
         let mut stats = RuleStats::default();
         let mut out = TsdfVolume::new(*prediction.grid(), prediction.truncation());
@@ -318,7 +318,7 @@ impl CompletionRule {
             .zip(&unobserved)
             .map(|(p, &u)| {
                 let i = grid.index(p.0);
-                let likely = |conf: Option<f32>| conf.is_none_or(|c| probability.get(&p.0).is_some_and(|&q| q >= c));
+                let likely = |conf: Option<f32>| conf.is_none_or(|c| probability(p.0).is_some_and(|q| q >= c));
                 !u || self.terms.iter().zip(&per_term).any(|(t, pass)| pass[i] && likely(t.conf))
             })
             .collect();
@@ -684,7 +684,8 @@ mod tests {
             let mixed = CompletionRule { terms: vec![g.terms[0], RuleTerm { conf: Some(0.5), ..r.terms[0] }] };
             let rules = [g, r, both, either, CompletionRule { terms: vec![conf] }, gap_or_conf, gap_and_conf, mixed];
             for (k, rule) in rules.into_iter().enumerate() {
-                let (kept, stats) = rule.apply_with(&pred, &input, &Default::default(), Some(&prob)).unwrap();
+                let (kept, stats) =
+                    rule.apply_with(&pred, &input, &Default::default(), Some(&|v| prob.get(&v).copied())).unwrap();
                 let want = reference_with(&rule, &pred, &input, &prob);
                 assert_eq!(kept.observed_voxels(), want, "case {case} {rule}");
                 assert_eq!(stats.removed, pred.observed_voxels().len() - want.len());
@@ -709,7 +710,7 @@ mod tests {
         assert!(CompletionRule::parse("gap:4|reach:1").unwrap().unwrap().prunes());
         // Everything the network is sure of survives `|`, even past the wall.
         let sure: rustc_hash::FxHashMap<[i32; 3], f32> = pred.observed_voxels().into_iter().map(|v| (v, 0.95)).collect();
-        let (_, stats) = either.apply_with(&pred, &input, &Default::default(), Some(&sure)).unwrap();
+        let (_, stats) = either.apply_with(&pred, &input, &Default::default(), Some(&|v| sure.get(&v).copied())).unwrap();
         assert!(stats.unobserved_predicted > 0 && stats.removed == 0, "{stats:?}");
         let region = either.region(&input, [0; 3], [8; 3], &Default::default()).unwrap();
         assert!(region.iter().all(|&k| k));

@@ -73,6 +73,8 @@ pub struct Program {
     pub(super) slots: Vec<Slot>,
     /// Register names, for messages.
     pub(super) names: Vec<String>,
+    /// Stride of each site set.
+    pub(super) strides: Vec<u32>,
     /// Per step, the registers whose last reader it is (freed after it).
     pub(super) frees: Vec<Vec<RegId>>,
     /// The last step reading each register (its defining step if none reads it).
@@ -347,12 +349,51 @@ impl Program {
                 _ => false,
             })
             .collect();
-        Ok(Program { steps, slots: b.slots, names: b.names, frees, last_use, map_dies, fused_expand, dense_outputs })
+        Ok(Program {
+            steps,
+            slots: b.slots,
+            names: b.names,
+            strides: b.strides,
+            frees,
+            last_use,
+            map_dies,
+            fused_expand,
+            dense_outputs,
+        })
     }
 
     /// Registers in the program.
     pub fn registers(&self) -> usize {
         self.slots.len()
+    }
+
+    /// The plan's local prefix: the steps from the start up to the first stage after the input
+    /// (the encoder), if every one of them computes a site from sites near it only, with its
+    /// end and a bound on its receptive field in voxels (a submanifold convolution on stride `s`
+    /// reaches `s` voxels, a strided one `2s`). `None` if another kind of step occurs there.
+    pub(super) fn local_prefix(&self) -> Option<(usize, usize)> {
+        let input = self.steps.iter().position(|s| matches!(s, Step::Input { .. }))?;
+        let end = input + self.steps[input..].iter().position(|s| matches!(s, Step::Stage(_)))?;
+        let mut radius = 0usize;
+        for step in &self.steps[..end] {
+            match step {
+                Step::Conv { input, kind, .. } => {
+                    let Slot::Sparse { set, .. } = self.slots[*input] else { return None };
+                    let s = self.strides[set] as usize;
+                    radius += if *kind == ConvKind::Down { 2 * s } else { s };
+                }
+                Step::Stage(_)
+                | Step::Input { .. }
+                | Step::Affine { .. }
+                | Step::Add { .. }
+                | Step::Concat { .. }
+                | Step::Skip { .. }
+                | Step::Linear { .. }
+                | Step::Unpool { .. } => {}
+                _ => return None,
+            }
+        }
+        Some((end, radius))
     }
 
     /// The step that reads register `r` last.
