@@ -284,12 +284,21 @@ impl Bundle {
                 }
             }
         }
-        let to_set = |coords: Vec<Coord>, stride: u32| CoordSet::new(coords, stride).map(Arc::new).map_err(ExecuteError::from);
+        // The merged vectors grew chunk by chunk: give back their spare capacity (up to half of
+        // it) before they become the scene's outputs, which live to the end.
+        let to_set = |mut coords: Vec<Coord>, stride: u32| {
+            coords.shrink_to_fit();
+            CoordSet::new(coords, stride).map(Arc::new).map_err(ExecuteError::from)
+        };
+        let fit = |mut v: Vec<f32>| {
+            v.shrink_to_fit();
+            v
+        };
         for (level, (stride, mg)) in levels {
-            out.levels.push(LevelResult { level, set: to_set(mg.coords, stride)?, occ: mg.occ, sdf: mg.sdf });
+            out.levels.push(LevelResult { level, set: to_set(mg.coords, stride)?, occ: fit(mg.occ), sdf: fit(mg.sdf) });
         }
         if program.steps.iter().any(|s| matches!(s, Step::SurfaceOutput { .. })) {
-            out.surface = Some((to_set(surface.coords, 1)?, surface.sdf));
+            out.surface = Some((to_set(surface.coords, 1)?, fit(surface.sdf)));
         }
         Ok(out)
     }

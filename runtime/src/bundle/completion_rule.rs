@@ -298,11 +298,15 @@ impl CompletionRule {
         };
         let mut stats = RuleStats::default();
         let mut out = TsdfVolume::new(*prediction.grid(), prediction.truncation());
-        let predicted: Vec<([i32; 3], f32, f32)> = prediction
-            .blocks()
-            .iter()
-            .flat_map(|b| (0..BLOCK_VOXELS).filter_map(move |i| b.sample(i).map(|(s, w)| (voxel_of(b.coord, i), s, w))))
-            .collect();
+        // Counted first: sized once instead of grown (the scene's largest list here).
+        let count = prediction.blocks().iter().map(|b| (0..BLOCK_VOXELS).filter(|&i| b.sample(i).is_some()).count()).sum();
+        let mut predicted: Vec<([i32; 3], f32, f32)> = Vec::with_capacity(count);
+        predicted.extend(
+            prediction
+                .blocks()
+                .iter()
+                .flat_map(|b| (0..BLOCK_VOXELS).filter_map(move |i| b.sample(i).map(|(s, w)| (voxel_of(b.coord, i), s, w)))),
+        );
         let unobserved: Vec<bool> = predicted.iter().map(|p| input.get(p.0) == VoxelValue::Unobserved).collect();
         stats.unobserved_predicted = unobserved.iter().filter(|&&u| u).count();
         if stats.unobserved_predicted == 0 {
