@@ -49,6 +49,9 @@ pub fn complete_volume_chunked(bundle: &Bundle, input: &TsdfVolume, chunk: usize
     super::completion::complete_anchored(bundle, input, Some(chunk), None, None)
 }
 
+/// Input sites and their TSDF values.
+type SiteValues = (Vec<Coord>, Vec<f32>);
+
 /// Adds a chunk's seconds per stage to `out`'s.
 fn add_stages(out: &mut PlanResult, stages: Vec<(String, f64)>) {
     for (name, s) in stages {
@@ -86,7 +89,7 @@ impl Bundle {
         dims: [usize; 3],
         chunk: usize,
         out: &mut PlanResult,
-    ) -> Result<Result<usize, (Vec<Coord>, Vec<f32>)>, ExecuteError> {
+    ) -> Result<Result<usize, SiteValues>, ExecuteError> {
         let (Some((end, _)), Some((margin, core))) = (self.program.local_prefix(), self.encoder_chunk_layout(chunk)) else {
             return Ok(Err((sites, tsdf)));
         };
