@@ -110,6 +110,13 @@ enum Command {
         /// (`gap:M` or `reach:M`; methods `sgnn-RULE` and `blended-RULE`); repeatable.
         #[arg(long, value_parser = parse_rule)]
         rule: Vec<sgnn::runtime::bundle::CompletionRule>,
+        /// Complete every scene at this many quarter turns about the up axis (1–4) and keep the
+        /// voxels at least --votes of the completions predict (a bundle only; every method).
+        #[arg(long, requires = "model")]
+        turns: Option<usize>,
+        /// Votes a voxel needs with --turns.
+        #[arg(long, requires = "turns")]
+        votes: Option<usize>,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -395,6 +402,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             poisson_depth,
             occupancy_threshold,
             rule,
+            turns,
+            votes,
             output,
         } => {
             let t0 = std::time::Instant::now();
@@ -404,7 +413,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             let trained = checkpoint.as_deref().map(sgnn::export::load_trained).transpose()?;
             let completer = match (&bundle, &trained) {
-                (Some(b), _) => sgnn::eval::Completer::Bundle(b),
+                (Some(b), _) => match turns {
+                    Some(n) => {
+                        let votes = votes.unwrap_or(n.div_ceil(2));
+                        let e =
+                            sgnn::runtime::bundle::TurnEnsemble::new(n, votes).map_err(anyhow::Error::msg).context("--turns")?;
+                        sgnn::eval::Completer::Turned(b, e)
+                    }
+                    None => sgnn::eval::Completer::Bundle(b),
+                },
                 (None, Some((m, cfg, _, _))) => sgnn::eval::Completer::Burn(m, cfg.voxel_size),
                 (None, None) => anyhow::bail!("give -m BUNDLE or --checkpoint RUN"),
             };
@@ -447,8 +464,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             bar.finish_and_clear();
             let seconds = t0.elapsed().as_secs_f64();
-            let pruning =
+            let mut pruning =
                 bundle.as_ref().map_or("logit > 0".to_string(), |b| format!("logit > {}", b.manifest.occupancy_logit_threshold));
+            if let sgnn::eval::Completer::Turned(_, e) = &completer {
+                pruning += &format!(
+                    "; every completion a vote over {} quarter turns about +z, a voxel kept where at least {} predict it",
+                    e.turns.len(),
+                    e.min_votes
+                );
+            }
             let mut md = format!(
                 "# Evaluation of {}\n\n{} scenes in {seconds:.1} s ({} threads); occupancy {pruning}. Protocol: `src/eval/distance_metrics.rs`.\n\n",
                 model.display(),

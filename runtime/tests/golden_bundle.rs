@@ -283,3 +283,33 @@ fn the_site_funnel_counts_what_each_stage_kept_and_maps_die_after_their_last_use
     assert!(maps.builds > 2 && maps.peak_bytes > 0, "{maps:?}");
     assert!(maps.peak_bytes < maps.built_bytes && maps.bytes == 0, "maps held at once: {maps:?}");
 }
+
+#[test]
+fn a_vote_over_quarter_turns_is_the_plain_completion_for_one_turn_and_narrows_with_the_votes() {
+    use std::collections::HashSet;
+
+    use sgnn_runtime::bundle::{TurnEnsemble, complete_parts, complete_turned, turn_volume};
+    let dir = golden_dir();
+    let bundle = Bundle::load(&dir.join("bundle")).expect("golden bundle");
+    let volume = read_tsdf(&dir.join("input.tsdf")).expect("input").volume;
+    let plain = complete_parts(&bundle, &volume, None, None).expect("plain").completion.volume;
+    let one = complete_turned(&bundle, &volume, None, None, &TurnEnsemble::new(1, 1).expect("one")).expect("one turn");
+    let voxels = |v: &sgnn_runtime::fusion::TsdfVolume| v.observed_voxels().into_iter().collect::<HashSet<_>>();
+    assert_eq!(voxels(&one), voxels(&plain));
+    assert!(plain.observed_voxels().iter().all(|&v| one.sdf(v) == plain.sdf(v)), "one turn: the plain completion's values");
+    // The input turned a quarter and completed, turned back, is the ensemble's second guess:
+    // with one vote of two the union of both, with two their intersection, values averaged.
+    let turned = complete_parts(&bundle, &turn_volume(&volume, 1).expect("turn"), None, None).expect("turned").completion.volume;
+    let back = voxels(&turn_volume(&turned, 3).expect("back"));
+    let union = complete_turned(&bundle, &volume, None, None, &TurnEnsemble::new(2, 1).expect("2/1")).expect("union");
+    let both = complete_turned(&bundle, &volume, None, None, &TurnEnsemble::new(2, 2).expect("2/2")).expect("both");
+    let (p, u, b) = (voxels(&plain), voxels(&union), voxels(&both));
+    assert_eq!(u, p.union(&back).copied().collect::<HashSet<_>>());
+    assert_eq!(b, p.intersection(&back).copied().collect::<HashSet<_>>());
+    assert!(b.len() < u.len(), "the two guesses differ: {} shared of {}", b.len(), u.len());
+    let tb = turn_volume(&turned, 3).expect("back");
+    for v in b.iter().take(200) {
+        let want = (plain.sdf(*v).expect("plain") + tb.sdf(*v).expect("turned")) / 2.0;
+        assert!((both.sdf(*v).expect("vote") - want).abs() < 1e-6, "{v:?}: the mean of both");
+    }
+}

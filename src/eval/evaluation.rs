@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use sgnn_runtime::bundle::{
-    Bundle, CompletionRule, blend_completion, complete_parts, complete_volume, predicted_volume, scene_input,
+    Bundle, CompletionRule, TurnEnsemble, blend_completion, complete_parts, complete_turned, complete_volume, predicted_volume,
+    scene_input,
 };
 
 use crate::model::Sgnn;
@@ -92,13 +93,16 @@ pub enum Completer<'a> {
     Bundle(&'a Bundle),
     /// A trained burn model (inference mode) with its voxel size.
     Burn(&'a Sgnn, f32),
+    /// A bundle voting over quarter turns of the scene (see
+    /// [`sgnn_runtime::bundle::complete_turned`]).
+    Turned(&'a Bundle, TurnEnsemble),
 }
 
 impl Completer<'_> {
     /// Truncation, voxels.
     pub fn truncation(&self) -> f32 {
         match self {
-            Completer::Bundle(b) => b.manifest.truncation_voxels,
+            Completer::Bundle(b) | Completer::Turned(b, _) => b.manifest.truncation_voxels,
             Completer::Burn(..) => 3.0,
         }
     }
@@ -113,6 +117,7 @@ impl Completer<'_> {
                 complete_parts(b, input, None, Some(rule)).map(|d| d.completion.volume).map_err(|e| e.to_string())
             }
             Completer::Burn(..) => rule.apply(pred, input, &Default::default()).map(|(v, _)| v).map_err(|e| e.to_string()),
+            Completer::Turned(b, e) => complete_turned(b, input, None, Some(rule), e).map_err(|e| e.to_string()),
         }
     }
 
@@ -120,6 +125,10 @@ impl Completer<'_> {
     pub fn complete(&self, input: &TsdfVolume) -> Result<(TsdfVolume, usize), String> {
         match self {
             Completer::Bundle(b) => complete_volume(b, input).map(|d| (d.volume, d.input_sites)).map_err(|e| e.to_string()),
+            Completer::Turned(b, e) => {
+                let sites = b.scene_input(input).map_err(|e| e.to_string())?.sites.len();
+                complete_turned(b, input, None, None, e).map(|v| (v, sites)).map_err(|e| e.to_string())
+            }
             Completer::Burn(model, voxel) => {
                 let tau = self.truncation();
                 let scene = scene_input(
