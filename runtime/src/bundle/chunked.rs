@@ -49,6 +49,20 @@ pub fn complete_volume_chunked(bundle: &Bundle, input: &TsdfVolume, chunk: usize
     super::completion::complete_anchored(bundle, input, Some(chunk), None, None)
 }
 
+/// The chunks tiling a grid of `dims` voxels with cores of `core` voxels: each core's lowest
+/// voxel and the chunk's origin `margin` voxels below it.
+fn chunk_origins(dims: [usize; 3], core: usize, margin: usize) -> impl Iterator<Item = ([i32; 3], [i32; 3])> {
+    let cores = dims.map(|d| d.div_ceil(core) as i32);
+    (0..cores[0]).flat_map(move |ci| {
+        (0..cores[1]).flat_map(move |cj| {
+            (0..cores[2]).map(move |ck| {
+                let core_lo = [ci, cj, ck].map(|k| k * core as i32);
+                (core_lo, core_lo.map(|v| v - margin as i32))
+            })
+        })
+    })
+}
+
 /// Input sites and their TSDF values.
 type SiteValues = (Vec<Coord>, Vec<f32>);
 
@@ -96,41 +110,35 @@ impl Bundle {
         // Per live register at the prefix's end: stride, channels, sites (whole-grid
         // coordinates of its stride) and their rows.
         let mut merged: BTreeMap<RegId, (u32, usize, Vec<Coord>, Vec<f32>)> = BTreeMap::new();
-        let cores = dims.map(|d| d.div_ceil(core));
-        for ci in 0..cores[0] as i32 {
-            for cj in 0..cores[1] as i32 {
-                for ck in 0..cores[2] as i32 {
-                    let core_lo = [ci, cj, ck].map(|k| k * core as i32);
-                    let origin = core_lo.map(|v| v - margin as i32);
-                    let inside =
-                        |p: &Coord, lo: [i32; 3], size: i32| [p.x, p.y, p.z].iter().zip(lo).all(|(&v, l)| v >= l && v < l + size);
-                    if !sites.iter().any(|p| inside(p, core_lo, core as i32)) {
-                        continue;
-                    }
-                    let (mut crop, mut values) = (Vec::new(), Vec::new());
-                    for (p, &v) in sites.iter().zip(&tsdf) {
-                        if inside(p, origin, chunk as i32) {
-                            crop.push(Coord::new(0, p.x - origin[0], p.y - origin[1], p.z - origin[2]));
-                            values.push(v);
-                        }
-                    }
-                    let mut chunk_regs: Vec<Option<Reg>> = (0..self.program.registers()).map(|_| None).collect();
-                    let (maps, mut r) = (KernelMapCache::new(), PlanResult::default());
-                    let mut input = Some((crop, values));
-                    self.run_steps(0..end, &mut chunk_regs, &mut input, free_space, [chunk; 3], &mut r, &maps, None)?;
-                    out.kernel_maps.then(&maps.stats());
-                    add_stages(out, r.stages);
-                    for (id, reg) in chunk_regs.into_iter().enumerate() {
-                        let Some(Reg::Sparse { set, c, data }) = reg else { continue };
-                        let s = set.stride() as i32;
-                        let e = merged.entry(id).or_insert_with(|| (set.stride(), c, Vec::new(), Vec::new()));
-                        for (row, p) in set.coords().iter().enumerate() {
-                            let g = [p.x * s + origin[0], p.y * s + origin[1], p.z * s + origin[2]];
-                            if g.iter().zip(core_lo).all(|(&v, l)| v >= l && v < l + core as i32) {
-                                e.2.push(Coord::new(0, g[0] / s, g[1] / s, g[2] / s));
-                                e.3.extend_from_slice(&data[row * c..(row + 1) * c]);
-                            }
-                        }
+        for (core_lo, origin) in chunk_origins(dims, core, margin) {
+            let inside =
+                |p: &Coord, lo: [i32; 3], size: i32| [p.x, p.y, p.z].iter().zip(lo).all(|(&v, l)| v >= l && v < l + size);
+            let (mut crop, mut values, mut in_core) = (Vec::new(), Vec::new(), false);
+            for (p, &v) in sites.iter().zip(&tsdf) {
+                if inside(p, origin, chunk as i32) {
+                    in_core |= inside(p, core_lo, core as i32);
+                    crop.push(Coord::new(0, p.x - origin[0], p.y - origin[1], p.z - origin[2]));
+                    values.push(v);
+                }
+            }
+            if !in_core {
+                continue;
+            }
+            let mut chunk_regs: Vec<Option<Reg>> = (0..self.program.registers()).map(|_| None).collect();
+            let (maps, mut r) = (KernelMapCache::new(), PlanResult::default());
+            let mut input = Some((crop, values));
+            self.run_steps(0..end, &mut chunk_regs, &mut input, free_space, [chunk; 3], &mut r, &maps, None)?;
+            out.kernel_maps.then(&maps.stats());
+            add_stages(out, r.stages);
+            for (id, reg) in chunk_regs.into_iter().enumerate() {
+                let Some(Reg::Sparse { set, c, data }) = reg else { continue };
+                let s = set.stride() as i32;
+                let e = merged.entry(id).or_insert_with(|| (set.stride(), c, Vec::new(), Vec::new()));
+                for (row, p) in set.coords().iter().enumerate() {
+                    let g = [p.x * s + origin[0], p.y * s + origin[1], p.z * s + origin[2]];
+                    if g.iter().zip(core_lo).all(|(&v, l)| v >= l && v < l + core as i32) {
+                        e.2.push(Coord::new(0, g[0] / s, g[1] / s, g[2] / s));
+                        e.3.extend_from_slice(&data[row * c..(row + 1) * c]);
                     }
                 }
             }
@@ -219,73 +227,66 @@ impl Bundle {
             .collect();
         let mut levels: BTreeMap<usize, (u32, Merged)> = BTreeMap::new();
         let mut surface = Merged::default();
-        let cores = dims.map(|d| d.div_ceil(core));
-        for ci in 0..cores[0] as i32 {
-            for cj in 0..cores[1] as i32 {
-                for ck in 0..cores[2] as i32 {
-                    let core_lo = [ci, cj, ck].map(|k| k * core as i32);
-                    let origin = core_lo.map(|v| v - margin as i32);
-                    // Crop every shared register to the chunk.
-                    let mut chunk_regs: Vec<Option<Reg>> = (0..program.registers()).map(|_| None).collect();
-                    for (r, set, c, data) in &shared {
-                        let s = set.stride() as i32;
-                        let o = origin.map(|v| v / s);
-                        let lim = (chunk as i32) / s;
-                        let mut coords = Vec::new();
-                        let mut rows = Vec::new();
-                        for (row, p) in set.coords().iter().enumerate() {
-                            let l = [p.x - o[0], p.y - o[1], p.z - o[2]];
-                            if l.iter().all(|&v| v >= 0 && v < lim) {
-                                coords.push(Coord::new(0, l[0], l[1], l[2]));
-                                rows.extend_from_slice(&data[row * c..(row + 1) * c]);
-                            }
-                        }
-                        let cropped = CoordSet::new(coords, set.stride())?;
-                        chunk_regs[*r] = Some(Reg::Sparse { set: Arc::new(cropped), c: *c, data: rows });
+        for (core_lo, origin) in chunk_origins(dims, core, margin) {
+            // Crop every shared register to the chunk.
+            let mut chunk_regs: Vec<Option<Reg>> = (0..program.registers()).map(|_| None).collect();
+            for (r, set, c, data) in &shared {
+                let s = set.stride() as i32;
+                let o = origin.map(|v| v / s);
+                let lim = (chunk as i32) / s;
+                let mut coords = Vec::new();
+                let mut rows = Vec::new();
+                for (row, p) in set.coords().iter().enumerate() {
+                    let l = [p.x - o[0], p.y - o[1], p.z - o[2]];
+                    if l.iter().all(|&v| v >= 0 && v < lim) {
+                        coords.push(Coord::new(0, l[0], l[1], l[2]));
+                        rows.extend_from_slice(&data[row * c..(row + 1) * c]);
                     }
-                    let empty = match &chunk_regs[seeds] {
-                        Some(Reg::Sparse { set, .. }) => set.is_empty(),
-                        _ => true,
-                    };
-                    if empty {
-                        continue;
+                }
+                let cropped = CoordSet::new(coords, set.stride())?;
+                chunk_regs[*r] = Some(Reg::Sparse { set: Arc::new(cropped), c: *c, data: rows });
+            }
+            let empty = match &chunk_regs[seeds] {
+                Some(Reg::Sparse { set, .. }) => set.is_empty(),
+                _ => true,
+            };
+            if empty {
+                continue;
+            }
+            let chunk_maps = KernelMapCache::new();
+            let mut r = PlanResult::default();
+            let steps = split..program.steps.len();
+            let at = keep.map(|k| (k, origin));
+            self.run_steps(steps, &mut chunk_regs, &mut None, &free_space, [chunk; 3], &mut r, &chunk_maps, at)?;
+            let st = chunk_maps.stats();
+            out.kernel_maps.then(&st);
+            let inside = |c: &Coord, stride: i32| {
+                let g = [c.x * stride + origin[0], c.y * stride + origin[1], c.z * stride + origin[2]];
+                (0..3).all(|k| g[k] >= core_lo[k] && g[k] < core_lo[k] + core as i32 && (g[k] as usize) < dims[k])
+            };
+            let shift = |c: &Coord, stride: i32| {
+                Coord::new(0, c.x + origin[0] / stride, c.y + origin[1] / stride, c.z + origin[2] / stride)
+            };
+            for l in &r.levels {
+                let stride = l.set.stride() as i32;
+                let e = levels.entry(l.level).or_insert_with(|| (l.set.stride(), Merged::default()));
+                for (i, c) in l.set.coords().iter().enumerate() {
+                    if inside(c, stride) {
+                        e.1.coords.push(shift(c, stride));
+                        e.1.occ.push(l.occ[i]);
+                        e.1.sdf.push(l.sdf[i]);
                     }
-                    let chunk_maps = KernelMapCache::new();
-                    let mut r = PlanResult::default();
-                    let steps = split..program.steps.len();
-                    let at = keep.map(|k| (k, origin));
-                    self.run_steps(steps, &mut chunk_regs, &mut None, &free_space, [chunk; 3], &mut r, &chunk_maps, at)?;
-                    let st = chunk_maps.stats();
-                    out.kernel_maps.then(&st);
-                    let inside = |c: &Coord, stride: i32| {
-                        let g = [c.x * stride + origin[0], c.y * stride + origin[1], c.z * stride + origin[2]];
-                        (0..3).all(|k| g[k] >= core_lo[k] && g[k] < core_lo[k] + core as i32 && (g[k] as usize) < dims[k])
-                    };
-                    let shift = |c: &Coord, stride: i32| {
-                        Coord::new(0, c.x + origin[0] / stride, c.y + origin[1] / stride, c.z + origin[2] / stride)
-                    };
-                    for l in &r.levels {
-                        let stride = l.set.stride() as i32;
-                        let e = levels.entry(l.level).or_insert_with(|| (l.set.stride(), Merged::default()));
-                        for (i, c) in l.set.coords().iter().enumerate() {
-                            if inside(c, stride) {
-                                e.1.coords.push(shift(c, stride));
-                                e.1.occ.push(l.occ[i]);
-                                e.1.sdf.push(l.sdf[i]);
-                            }
-                        }
-                    }
-                    if let Some((set, sdf)) = &r.surface {
-                        for (c, &s) in set.coords().iter().zip(sdf) {
-                            if inside(c, 1) {
-                                surface.coords.push(shift(c, 1));
-                                surface.sdf.push(s);
-                            }
-                        }
-                    }
-                    add_stages(&mut out, r.stages);
                 }
             }
+            if let Some((set, sdf)) = &r.surface {
+                for (c, &s) in set.coords().iter().zip(sdf) {
+                    if inside(c, 1) {
+                        surface.coords.push(shift(c, 1));
+                        surface.sdf.push(s);
+                    }
+                }
+            }
+            add_stages(&mut out, r.stages);
         }
         // The merged vectors grew chunk by chunk: give back their spare capacity (up to half of
         // it) before they become the scene's outputs, which live to the end.
