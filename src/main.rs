@@ -114,7 +114,7 @@ enum Command {
         /// voxels at least --votes of the completions predict (a bundle only; every method).
         #[arg(long, requires = "model")]
         turns: Option<usize>,
-        /// Votes a voxel needs with --turns.
+        /// Votes a voxel needs with --turns (default: a strict majority, turns / 2 + 1).
         #[arg(long, requires = "turns")]
         votes: Option<usize>,
         /// Output folder.
@@ -415,9 +415,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let completer = match (&bundle, &trained) {
                 (Some(b), _) => match turns {
                     Some(n) => {
-                        let votes = votes.unwrap_or(n.div_ceil(2));
-                        let e =
-                            sgnn::runtime::bundle::TurnEnsemble::new(n, votes).map_err(anyhow::Error::msg).context("--turns")?;
+                        use sgnn::runtime::bundle::TurnEnsemble;
+                        let e = match votes {
+                            Some(v) => TurnEnsemble::new(n, v),
+                            None => TurnEnsemble::majority(n),
+                        };
+                        let e = e.map_err(anyhow::Error::msg).context("--turns")?;
                         sgnn::eval::Completer::Turned(b, e)
                     }
                     None => sgnn::eval::Completer::Bundle(b),

@@ -294,6 +294,9 @@ fn a_vote_over_quarter_turns_is_the_plain_completion_for_one_turn_and_narrows_wi
     let volume = read_tsdf(&dir.join("input.tsdf")).expect("input").volume;
     let plain = complete_parts(&bundle, &volume, None, None).expect("plain").completion.volume;
     let one = complete_turned(&bundle, &volume, None, None, &TurnEnsemble::new(1, 1).expect("one")).expect("one turn");
+    let one_vote = one.vote.expect("vote stats");
+    assert_eq!((one_vote.turns, one_vote.min_votes, one_vote.kept), (1, 1, one_vote.candidates));
+    let one = one.completion.volume;
     let voxels = |v: &sgnn_runtime::fusion::TsdfVolume| v.observed_voxels().into_iter().collect::<HashSet<_>>();
     assert_eq!(voxels(&one), voxels(&plain));
     assert!(plain.observed_voxels().iter().all(|&v| one.sdf(v) == plain.sdf(v)), "one turn: the plain completion's values");
@@ -302,8 +305,13 @@ fn a_vote_over_quarter_turns_is_the_plain_completion_for_one_turn_and_narrows_wi
     let turned = complete_parts(&bundle, &turn_volume(&volume, 1).expect("turn"), None, None).expect("turned").completion.volume;
     let back = voxels(&turn_volume(&turned, 3).expect("back"));
     let union = complete_turned(&bundle, &volume, None, None, &TurnEnsemble::new(2, 1).expect("2/1")).expect("union");
-    let both = complete_turned(&bundle, &volume, None, None, &TurnEnsemble::new(2, 2).expect("2/2")).expect("both");
+    let both = complete_turned(&bundle, &volume, None, None, &TurnEnsemble::majority(2).expect("2/2")).expect("both");
+    let (uv, bv) = (union.vote.expect("union stats"), both.vote.expect("both stats"));
+    // The unturned pass's plan outputs, two passes' stage seconds.
+    assert_eq!(both.completion.origin, complete_parts(&bundle, &volume, None, None).expect("plain").completion.origin);
+    let (union, both) = (union.completion.volume, both.completion.volume);
     let (p, u, b) = (voxels(&plain), voxels(&union), voxels(&both));
+    assert_eq!((uv.candidates, uv.kept, bv.candidates, bv.kept), (u.len(), u.len(), u.len(), b.len()));
     assert_eq!(u, p.union(&back).copied().collect::<HashSet<_>>());
     assert_eq!(b, p.intersection(&back).copied().collect::<HashSet<_>>());
     assert!(b.len() < u.len(), "the two guesses differ: {} shared of {}", b.len(), u.len());
@@ -311,5 +319,55 @@ fn a_vote_over_quarter_turns_is_the_plain_completion_for_one_turn_and_narrows_wi
     for v in b.iter().take(200) {
         let want = (plain.sdf(*v).expect("plain") + tb.sdf(*v).expect("turned")) / 2.0;
         assert!((both.sdf(*v).expect("vote") - want).abs() < 1e-6, "{v:?}: the mean of both");
+    }
+}
+
+#[test]
+fn sgnn_infer_complete_votes_over_turns_as_the_library_does_and_rejects_bad_counts() {
+    use sgnn_runtime::bundle::{TurnEnsemble, complete_turned};
+    let scratch = Scratch::new("complete-turns");
+    let dir = golden_dir();
+    let (bundle_dir, input) = (dir.join("bundle"), dir.join("input.tsdf"));
+    let (out, tsdf, json) = (scratch.path("t.glb"), scratch.path("t.tsdf"), scratch.path("t.json"));
+    let args = |extra: &[&str]| {
+        let mut a = vec!["complete", input.to_str().unwrap(), "-m", bundle_dir.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        a.extend_from_slice(extra);
+        run_infer(&a)
+    };
+    let o = args(&[
+        "--turns",
+        "2",
+        "--raw",
+        "--keep",
+        "all",
+        "--save-tsdf",
+        tsdf.to_str().unwrap(),
+        "--summary-json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("2 quarter turns"), "{}", stdout(&o));
+    let bundle = Bundle::load(&bundle_dir).expect("golden bundle");
+    let volume = read_tsdf(&input).expect("input").volume;
+    let want = complete_turned(&bundle, &volume, None, None, &TurnEnsemble::majority(2).expect("2/2")).expect("vote");
+    let got = read_tsdf(&tsdf).expect("written tsdf").volume;
+    let mut voxels = want.completion.volume.observed_voxels();
+    voxels.sort_unstable();
+    let mut written = got.observed_voxels();
+    written.sort_unstable();
+    assert_eq!(written, voxels, "the written volume is the vote");
+    assert!(voxels.iter().all(|&v| got.sdf(v) == want.completion.volume.sdf(v)));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).expect("summary")).expect("json");
+    let stats = want.vote.expect("stats");
+    assert_eq!(v["vote"]["turns"].as_u64(), Some(2));
+    assert_eq!(v["vote"]["min_votes"].as_u64(), Some(2));
+    assert_eq!(v["vote"]["kept"].as_u64(), Some(stats.kept as u64));
+    assert_eq!(v["vote"]["candidates"].as_u64(), Some(stats.candidates as u64));
+    assert!(stats.kept < stats.candidates, "the two passes disagree somewhere");
+    for bad in [["--turns", "5"], ["--votes", "3"], ["--turns", "0"]] {
+        let _ = std::fs::remove_file(&out);
+        let o = args(&bad);
+        assert!(!o.status.success() && stderr(&o).contains("--turns"), "{bad:?}: {}", stderr(&o));
+        assert!(!out.exists(), "{bad:?}: no output after a failure");
     }
 }

@@ -117,7 +117,9 @@ impl Completer<'_> {
                 complete_parts(b, input, None, Some(rule)).map(|d| d.completion.volume).map_err(|e| e.to_string())
             }
             Completer::Burn(..) => rule.apply(pred, input, &Default::default()).map(|(v, _)| v).map_err(|e| e.to_string()),
-            Completer::Turned(b, e) => complete_turned(b, input, None, Some(rule), e).map_err(|e| e.to_string()),
+            Completer::Turned(b, e) => {
+                complete_turned(b, input, None, Some(rule), e).map(|d| d.completion.volume).map_err(|e| e.to_string())
+            }
         }
     }
 
@@ -127,7 +129,7 @@ impl Completer<'_> {
             Completer::Bundle(b) => complete_volume(b, input).map(|d| (d.volume, d.input_sites)).map_err(|e| e.to_string()),
             Completer::Turned(b, e) => {
                 let sites = b.scene_input(input).map_err(|e| e.to_string())?.sites.len();
-                complete_turned(b, input, None, None, e).map(|v| (v, sites)).map_err(|e| e.to_string())
+                complete_turned(b, input, None, None, e).map(|d| (d.completion.volume, sites)).map_err(|e| e.to_string())
             }
             Completer::Burn(model, voxel) => {
                 let tau = self.truncation();

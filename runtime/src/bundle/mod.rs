@@ -40,7 +40,7 @@ pub use manifest::{
     BUNDLE_FILES, BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, MAX_LEVELS, Manifest, PlanOp, fnv1a64_hex,
 };
 pub use program::Program;
-pub use rotation_ensemble::{TurnEnsemble, complete_turned, turn_volume, turn_voxel};
+pub use rotation_ensemble::{TurnEnsemble, VoteStats, complete_turned, turn_volume, turn_voxel};
 pub use scene_parts::{PART_GAP_M, PartsCompletion, PartsError, complete_parts, split_parts};
 pub use site_funnel::{SiteFunnel, StageSites};
 pub use weights::Weights;

@@ -14,7 +14,7 @@
 
 use rustc_hash::FxHashMap;
 
-use super::{Bundle, CompleteError, CompletionRule, complete_parts};
+use super::{Bundle, CompleteError, CompletionRule, PartsCompletion, PartsError, complete_parts};
 use crate::fusion::{BLOCK_VOXELS, TsdfVolume, voxel_of};
 
 /// Voxel `v` turned `turns` quarters counter-clockwise about +z (see the module docs).
@@ -69,25 +69,45 @@ impl TurnEnsemble {
         }
         Ok(TurnEnsemble { turns: (0..n as u8).collect(), min_votes })
     }
+
+    /// `n` turns keeping what a strict majority predicts (`n / 2 + 1` votes: 1, 2, 2, 3).
+    pub fn majority(n: usize) -> Result<TurnEnsemble, String> {
+        TurnEnsemble::new(n, n / 2 + 1)
+    }
+}
+
+/// What the vote of [`complete_turned`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct VoteStats {
+    /// Completions voting (quarter turns).
+    pub turns: usize,
+    /// Votes a voxel needed.
+    pub min_votes: usize,
+    /// Voxels at least one completion predicted.
+    pub candidates: usize,
+    /// Voxels kept (at least `min_votes` predicted them).
+    pub kept: usize,
 }
 
 /// The vote of `ensemble` over completions of `input` (each as [`complete_parts`] with `chunk`
 /// and `rule` computes it, turned back), on the input's grid.
+///
+/// The returned completion's volume is the vote; its plan outputs, grids and rule counts are
+/// those of the unturned pass (turn 0, or the first turn listed), with the stage seconds and
+/// kernel-map counts summed over every pass, and `vote` says what the vote kept.
 pub fn complete_turned(
     bundle: &Bundle,
     input: &TsdfVolume,
     chunk: Option<usize>,
     rule: Option<&CompletionRule>,
     ensemble: &TurnEnsemble,
-) -> Result<TsdfVolume, CompleteError> {
+) -> Result<PartsCompletion, PartsError> {
     // Per voxel: the sums of distance and weight, and the votes.
     let mut acc: FxHashMap<[i32; 3], (f32, f32, u32)> = FxHashMap::default();
+    let mut first: Option<PartsCompletion> = None;
     for &t in &ensemble.turns {
         let turned = if t % 4 == 0 { None } else { Some(turn_volume(input, t)?) };
-        let done = complete_parts(bundle, turned.as_ref().unwrap_or(input), chunk, rule).map_err(|e| match e {
-            super::PartsError::Complete(c) => c,
-            other => CompleteError::Mismatch(other.to_string()),
-        })?;
+        let mut done = complete_parts(bundle, turned.as_ref().unwrap_or(input), chunk, rule)?;
         let back = (4 - t % 4) % 4;
         for b in done.completion.volume.blocks() {
             for i in 0..BLOCK_VOXELS {
@@ -99,15 +119,37 @@ pub fn complete_turned(
                 }
             }
         }
+        match &mut first {
+            None => {
+                // Keep this pass's outputs (not its volume, which the vote replaces).
+                done.completion.volume = TsdfVolume::new(*input.grid(), input.truncation());
+                first = Some(done);
+            }
+            Some(f) => {
+                let r = &mut f.completion.result;
+                for (name, s) in &done.completion.result.stages {
+                    match r.stages.iter_mut().find(|(n, _)| n == name) {
+                        Some(e) => e.1 += s,
+                        None => r.stages.push((name.clone(), *s)),
+                    }
+                }
+                r.kernel_maps.then(&done.completion.result.kernel_maps);
+            }
+        }
     }
+    let mut first = first.ok_or_else(|| CompleteError::Mismatch("a vote over no turns".into()))?;
+    let candidates = acc.len();
     let mut out = TsdfVolume::new(*input.grid(), input.truncation());
     let mut kept: Vec<_> = acc.into_iter().filter(|(_, e)| e.2 as usize >= ensemble.min_votes).collect();
     kept.sort_unstable_by_key(|(v, _)| *v);
+    let n_kept = kept.len();
     for (v, (s, w, n)) in kept {
         let n = n as f32;
         out.set_fused(v, s / n, w / n).map_err(|_| CompleteError::Mismatch(format!("voxel {v:?} out of range")))?;
     }
-    Ok(out)
+    first.completion.volume = out;
+    first.vote = Some(VoteStats { turns: ensemble.turns.len(), min_votes: ensemble.min_votes, candidates, kept: n_kept });
+    Ok(first)
 }
 
 #[cfg(test)]

@@ -38,6 +38,8 @@ pub struct PartsCompletion {
     pub parts: Vec<([i32; 3], [usize; 3], usize)>,
     /// What the completion rule removed, over all parts (if a rule was given).
     pub rule: Option<RuleStats>,
+    /// What a vote over turns kept ([`super::complete_turned`]; `None` for one completion).
+    pub vote: Option<super::VoteStats>,
 }
 
 /// Why a scene could not be completed part by part.
@@ -163,7 +165,7 @@ pub fn complete_parts(
     let Some(parts) = split_parts(input, PART_GAP_M, multiple) else {
         let (done, rule) = run(input, None)?;
         let parts = vec![(done.origin, done.dims, done.input_sites)];
-        return Ok(PartsCompletion { completion: done, parts, rule });
+        return Ok(PartsCompletion { completion: done, parts, rule, vote: None });
     };
     // The anchor: the lowest corner of every part's surface voxels.
     let mut anchor = [i32::MAX; 3];
@@ -189,7 +191,7 @@ pub fn complete_parts(
         done.push(d);
     }
     let infos = done.iter().map(|d| (d.origin, d.dims, d.input_sites)).collect();
-    Ok(PartsCompletion { completion: merge(input, done)?, parts: infos, rule: rule_stats })
+    Ok(PartsCompletion { completion: merge(input, done)?, parts: infos, rule: rule_stats, vote: None })
 }
 
 /// One completion of the parts' disjoint grids (origins anchored alike).

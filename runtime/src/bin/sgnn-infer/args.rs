@@ -110,6 +110,16 @@ pub struct CompleteArgs {
     /// pruned to its region, unless a term is `conf` alone).
     #[arg(long, value_name = "RULE", default_value = DEFAULT_KEEP, value_parser = parse_keep)]
     pub keep: KeepArg,
+    /// Complete the scene at this many quarter turns about the up axis (1–4; each turn a full
+    /// network pass, so N times the network's time) and keep the voxels at least --votes of the
+    /// completions predict, with their mean distance: what one pass invents and the others do
+    /// not is dropped. Measured in docs/evaluation.md ("A vote over quarter turns"): 4 turns
+    /// with --keep 'gap:4|reach:1,conf:0.8'.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub turns: usize,
+    /// Votes a voxel needs with --turns (default: a strict majority, N / 2 + 1).
+    #[arg(long, value_name = "M")]
+    pub votes: Option<usize>,
     /// Add per-vertex glTF attributes `_CONFIDENCE` (occupancy probability) and `_OBSERVED`
     /// (1 = seen in the input, 0 = completed).
     #[arg(long)]

@@ -5,8 +5,8 @@ use std::time::Instant;
 use anyhow::Context;
 use serde_json::json;
 use sgnn_runtime::bundle::{
-    Bundle, PART_GAP_M, SiteFunnel, annotate_blended, annotate_mesh, blend_completion, complete_parts, input_surface_areas,
-    surface_areas, voxel_ratio,
+    Bundle, PART_GAP_M, SiteFunnel, TurnEnsemble, annotate_blended, annotate_mesh, blend_completion, complete_parts,
+    complete_turned, input_surface_areas, surface_areas, voxel_ratio,
 };
 use sgnn_runtime::fusion::{FusionParams, fuse_scan_multi_within};
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
@@ -26,6 +26,13 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     if let Some(p) = &a.save_tsdf {
         check_output(p, &["tsdf"])?;
     }
+    let vote = match (a.turns, a.votes) {
+        (1, None) => None,
+        (n, None) => Some(TurnEnsemble::majority(n)),
+        (n, Some(v)) => Some(TurnEnsemble::new(n, v)),
+    }
+    .transpose()
+    .map_err(|e| anyhow::anyhow!("--turns {} / --votes: {e}", a.turns))?;
     let t = Instant::now();
     let mut bundle = Bundle::load(&a.model).with_context(|| format!("loading the model {}", a.model.display()))?;
     if let Some(t) = a.occupancy_threshold {
@@ -117,10 +124,14 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let spin = spinner(quiet, "completing");
     let t = Instant::now();
     // Surfaces far apart (≥ PART_GAP_M) are completed on grids of their own.
-    let parts = complete_parts(&bundle, &input, a.chunk, a.keep.0.as_ref())
-        .with_context(|| format!("completing {}", a.input.display()))?;
+    let parts = match &vote {
+        Some(e) => complete_turned(&bundle, &input, a.chunk, a.keep.0.as_ref(), e),
+        None => complete_parts(&bundle, &input, a.chunk, a.keep.0.as_ref()),
+    }
+    .with_context(|| format!("completing {}", a.input.display()))?;
     let done = parts.completion;
     let rule = a.keep.0.zip(parts.rule);
+    let votes = parts.vote;
     let seconds_complete = t.elapsed().as_secs_f64();
     anyhow::ensure!(
         done.volume.stats().fused_voxels > 0,
@@ -239,6 +250,15 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             None => "all the network predicts (--keep all)".into(),
         },
     ));
+    if let Some(v) = &votes {
+        rows.push((
+            "vote",
+            format!(
+                "{} quarter turns about +z, kept where at least {} predict: {} of {} voxels (sites, rule and confidence: the unturned pass)",
+                v.turns, v.min_votes, v.kept, v.candidates
+            ),
+        ));
+    }
     if let Some(b) = &blend {
         rows.push((
             "blend",
@@ -298,6 +318,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "predicted_voxels": surface,
             "keep": rule.as_ref().map_or("all".to_string(), |(r, _)| r.to_string()),
             "rule_removed_voxels": rule.as_ref().map(|(_, g)| g.removed),
+            "vote": votes,
             "triangles": mesh.triangle_count(),
             "vertex_colors": mesh.colors.is_some(),
             "simplified": simplified,
