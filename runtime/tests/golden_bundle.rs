@@ -183,8 +183,39 @@ fn chunked_completion_tiles_without_seams_and_agrees_inside_cores() {
     let (margin, core) = chunk_layout(chunk, m).expect("layout");
     let parts = complete_volume_chunked(&bundle, &volume, chunk).expect("chunked");
     assert_eq!((parts.origin, parts.dims), (whole.origin, whole.dims));
-    // No duplicate sites anywhere (a CoordSet rejects duplicates), every level present.
-    assert_eq!(parts.result.levels.len(), whole.result.levels.len());
+    // The finest level and the surface stage are streamed, not gathered: the same volume,
+    // probabilities and site counts as the gathered chunked run (whose CoordSets reject
+    // duplicate sites), every coarser level present.
+    let streamed = parts.streamed.as_ref().expect("a chunked completion streams its finest stages");
+    assert_eq!(parts.result.levels.len() + 1, whole.result.levels.len());
+    let gathered = bundle.execute_chunked(bundle.scene_input(&volume).expect("scene"), chunk).expect("gathered");
+    assert_eq!(gathered.levels.len(), whole.result.levels.len());
+    let m = &bundle.manifest;
+    let gathered_volume = sgnn_runtime::bundle::predicted_volume(
+        &volume,
+        m.truncation_voxels,
+        m.occupancy_logit_threshold,
+        parts.origin,
+        &gathered,
+    )
+    .expect("gathered volume");
+    let mut want = gathered_volume.observed_voxels();
+    want.sort_unstable();
+    let mut got = parts.volume.observed_voxels();
+    got.sort_unstable();
+    assert_eq!(got, want, "streamed and gathered predict the same voxels");
+    assert!(want.iter().all(|&v| parts.volume.sdf(v).map(f32::to_bits) == gathered_volume.sdf(v).map(f32::to_bits)));
+    assert_eq!(
+        sgnn_runtime::bundle::SiteFunnel::of_completion(&parts),
+        sgnn_runtime::bundle::SiteFunnel::of(&gathered),
+        "the streamed counts are the gathered sets' counts"
+    );
+    let finest = gathered.levels.last().expect("finest level");
+    assert_eq!(streamed.counts.candidates, finest.set.len());
+    for (c, &l) in finest.set.coords().iter().zip(&finest.occ) {
+        let v = [c.x + parts.origin[0], c.y + parts.origin[1], c.z + parts.origin[2]];
+        assert_eq!(streamed.probabilities.get(v).map(f32::to_bits), Some((1.0 / (1.0 + (-l).exp())).to_bits()), "{v:?}");
+    }
     let a: std::collections::HashMap<[i32; 3], f32> =
         whole.volume.observed_voxels().into_iter().map(|v| (v, whole.volume.sdf(v).unwrap_or(0.0))).collect();
     let b: std::collections::HashMap<[i32; 3], f32> =

@@ -169,6 +169,13 @@ fn two_copies_far_apart_complete_exactly_as_one_does() {
         let whole = complete_parts(&bundle, &two, None, rule).expect("whole");
         let (a, b) = (chunked.completion.volume.observed_voxels().len(), whole.completion.volume.observed_voxels().len());
         assert!(a.abs_diff(b) <= 6, "{a} vs {b} (rule {rule:?})");
+        // Both parts' streamed finest stages merged: every surface site of either is predicted.
+        let t = chunked.completion.streamed.as_ref().expect("chunked parts stream their finest stages");
+        if rule.is_none() {
+            assert_eq!(t.counts.surface_sites, a, "surface sites of both parts");
+        }
+        let funnel = sgnn_runtime::bundle::SiteFunnel::of_completion(&chunked.completion);
+        assert_eq!(funnel.stages.len(), sgnn_runtime::bundle::SiteFunnel::of(&whole.completion.result).stages.len());
     }
 }
 

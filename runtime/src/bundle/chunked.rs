@@ -21,6 +21,7 @@ use std::sync::Arc;
 
 use super::executor::Reg;
 use super::program::{RegId, Step};
+use super::streamed_tail::TailSink;
 use super::{Bundle, CompleteError, Completion, ExecuteError, LevelResult, PlanResult, SceneInput};
 use crate::fusion::TsdfVolume;
 use crate::sparse::{Coord, CoordSet, KernelMapCache};
@@ -178,6 +179,78 @@ impl Bundle {
 
     /// [`Bundle::execute`] with the levels after the dense stage run in chunks of `chunk` voxels.
     pub fn execute_chunked(&self, scene: SceneInput, chunk: usize) -> Result<PlanResult, ExecuteError> {
+        let mut levels: BTreeMap<usize, (u32, Merged)> = BTreeMap::new();
+        let mut surface = Merged::default();
+        let gather = |r: &PlanResult, origin: [i32; 3], inside: &dyn Fn(&Coord, i32) -> bool| {
+            let shift = |c: &Coord, stride: i32| {
+                Coord::new(0, c.x + origin[0] / stride, c.y + origin[1] / stride, c.z + origin[2] / stride)
+            };
+            for l in &r.levels {
+                let stride = l.set.stride() as i32;
+                let e = levels.entry(l.level).or_insert_with(|| (l.set.stride(), Merged::default()));
+                for (i, c) in l.set.coords().iter().enumerate() {
+                    if inside(c, stride) {
+                        e.1.coords.push(shift(c, stride));
+                        e.1.occ.push(l.occ[i]);
+                        e.1.sdf.push(l.sdf[i]);
+                    }
+                }
+            }
+            if let Some((set, sdf)) = &r.surface {
+                for (c, &s) in set.coords().iter().zip(sdf) {
+                    if inside(c, 1) {
+                        surface.coords.push(shift(c, 1));
+                        surface.sdf.push(s);
+                    }
+                }
+            }
+            Ok(())
+        };
+        let (mut out, ran) = self.run_chunked(scene, chunk, gather)?;
+        if !ran {
+            return Ok(out);
+        }
+        // The merged vectors grew chunk by chunk: give back their spare capacity (up to half of
+        // it) before they become the scene's outputs, which live to the end.
+        let to_set = |mut coords: Vec<Coord>, stride: u32| {
+            coords.shrink_to_fit();
+            CoordSet::new(coords, stride).map(Arc::new).map_err(ExecuteError::from)
+        };
+        let fit = |mut v: Vec<f32>| {
+            v.shrink_to_fit();
+            v
+        };
+        for (level, (stride, mg)) in levels {
+            out.levels.push(LevelResult { level, set: to_set(mg.coords, stride)?, occ: fit(mg.occ), sdf: fit(mg.sdf) });
+        }
+        if self.program.steps.iter().any(|s| matches!(s, Step::SurfaceOutput { .. })) {
+            out.surface = Some((to_set(surface.coords, 1)?, fit(surface.sdf)));
+        }
+        Ok(out)
+    }
+
+    /// [`Bundle::execute_chunked`] with the chunked stages (the finest level and the surface
+    /// stage) streamed into `sink` instead of gathered: the result holds the coarser levels only.
+    pub(super) fn execute_chunked_streamed(
+        &self,
+        scene: SceneInput,
+        chunk: usize,
+        sink: &mut TailSink,
+    ) -> Result<PlanResult, ExecuteError> {
+        let (out, _) = self.run_chunked(scene, chunk, |r, origin, inside| sink.take(r, origin, inside))?;
+        Ok(out)
+    }
+
+    /// Runs the plan with the stages from the last refinement level on chunk by chunk, handing
+    /// each chunk's outputs (chunk-local coordinates), its origin and its core test to `take`.
+    /// Returns the whole-scene stages' outputs and whether the chunked stages ran (a hierarchy
+    /// that ends before them does not).
+    fn run_chunked(
+        &self,
+        scene: SceneInput,
+        chunk: usize,
+        mut take: impl FnMut(&PlanResult, [i32; 3], &dyn Fn(&Coord, i32) -> bool) -> Result<(), ExecuteError>,
+    ) -> Result<(PlanResult, bool), ExecuteError> {
         let SceneInput { sites, tsdf, dims, free_space, keep, .. } = scene;
         let multiple = self.size_multiple();
         let (margin, core) = chunk_layout(chunk, multiple).map_err(ExecuteError::Input)?;
@@ -213,7 +286,7 @@ impl Bundle {
             self.run_steps(start..split, &mut regs, &mut input, &free_space, dims, &mut out, &maps, keep.map(|k| (k, [0; 3])))?;
         out.kernel_maps.then(&maps.stats());
         if stopped {
-            return Ok(out);
+            return Ok((out, false));
         }
         drop(maps);
         // What the chunked steps read from before the split: the registers still alive.
@@ -225,8 +298,6 @@ impl Bundle {
                 _ => None,
             })
             .collect();
-        let mut levels: BTreeMap<usize, (u32, Merged)> = BTreeMap::new();
-        let mut surface = Merged::default();
         for (core_lo, origin) in chunk_origins(dims, core, margin) {
             // Crop every shared register to the chunk.
             let mut chunk_regs: Vec<Option<Reg>> = (0..program.registers()).map(|_| None).collect();
@@ -264,46 +335,9 @@ impl Bundle {
                 let g = [c.x * stride + origin[0], c.y * stride + origin[1], c.z * stride + origin[2]];
                 (0..3).all(|k| g[k] >= core_lo[k] && g[k] < core_lo[k] + core as i32 && (g[k] as usize) < dims[k])
             };
-            let shift = |c: &Coord, stride: i32| {
-                Coord::new(0, c.x + origin[0] / stride, c.y + origin[1] / stride, c.z + origin[2] / stride)
-            };
-            for l in &r.levels {
-                let stride = l.set.stride() as i32;
-                let e = levels.entry(l.level).or_insert_with(|| (l.set.stride(), Merged::default()));
-                for (i, c) in l.set.coords().iter().enumerate() {
-                    if inside(c, stride) {
-                        e.1.coords.push(shift(c, stride));
-                        e.1.occ.push(l.occ[i]);
-                        e.1.sdf.push(l.sdf[i]);
-                    }
-                }
-            }
-            if let Some((set, sdf)) = &r.surface {
-                for (c, &s) in set.coords().iter().zip(sdf) {
-                    if inside(c, 1) {
-                        surface.coords.push(shift(c, 1));
-                        surface.sdf.push(s);
-                    }
-                }
-            }
+            take(&r, origin, &inside)?;
             add_stages(&mut out, r.stages);
         }
-        // The merged vectors grew chunk by chunk: give back their spare capacity (up to half of
-        // it) before they become the scene's outputs, which live to the end.
-        let to_set = |mut coords: Vec<Coord>, stride: u32| {
-            coords.shrink_to_fit();
-            CoordSet::new(coords, stride).map(Arc::new).map_err(ExecuteError::from)
-        };
-        let fit = |mut v: Vec<f32>| {
-            v.shrink_to_fit();
-            v
-        };
-        for (level, (stride, mg)) in levels {
-            out.levels.push(LevelResult { level, set: to_set(mg.coords, stride)?, occ: fit(mg.occ), sdf: fit(mg.sdf) });
-        }
-        if program.steps.iter().any(|s| matches!(s, Step::SurfaceOutput { .. })) {
-            out.surface = Some((to_set(surface.coords, 1)?, fit(surface.sdf)));
-        }
-        Ok(out)
+        Ok((out, true))
     }
 }

@@ -1,7 +1,8 @@
 //! Scene completion of a whole fused volume with a bundle: input sites from the volume, the
 //! layer plan, and the predicted TSDF as a volume on the same grid.
 
-use super::{Bundle, ExecuteError, FreeSpaceGrid, PlanResult};
+use super::streamed_tail::TailSink;
+use super::{Bundle, ExecuteError, FreeSpaceGrid, PlanResult, StreamedTail};
 use crate::fusion::{BLOCK_VOXELS, TsdfVolume, voxel_of};
 use crate::sparse::Coord;
 
@@ -38,8 +39,12 @@ pub struct Completion {
     pub dims: [usize; 3],
     /// Input sites (voxels with `|tsdf| < τ`).
     pub input_sites: usize,
-    /// The raw plan outputs (local coordinates).
+    /// The raw plan outputs (local coordinates). A chunked completion streams its finest level
+    /// and surface stage into `volume` and `streamed` instead: then `result` holds the coarser
+    /// levels only.
     pub result: PlanResult,
+    /// The streamed stages of a chunked completion (see [`StreamedTail`]).
+    pub streamed: Option<StreamedTail>,
 }
 
 /// A whole scene prepared for the network: input sites in local coordinates on a padded grid.
@@ -189,12 +194,17 @@ pub(super) fn complete_anchored(
     }
     let (lo, dims) = (scene.origin, scene.dims);
     let input_sites = scene.sites.len();
-    let result = match chunk {
-        Some(c) => bundle.execute_chunked(scene, c)?,
-        None => bundle.execute(scene)?,
+    let Some(c) = chunk else {
+        let result = bundle.execute(scene)?;
+        let volume = predicted_volume(input, tau, m.occupancy_logit_threshold, lo, &result)?;
+        return Ok(Completion { volume, origin: lo, dims, input_sites, result, streamed: None });
     };
-    let volume = predicted_volume(input, tau, m.occupancy_logit_threshold, lo, &result)?;
-    Ok(Completion { volume, origin: lo, dims, input_sites, result })
+    // Chunked: the finest stages go straight into the volume (memory of a chunk, not the scene).
+    let mut sink = TailSink::new(*input.grid(), tau, m.occupancy_logit_threshold, lo);
+    let result = bundle.execute_chunked_streamed(scene, c, &mut sink)?;
+    // A hierarchy that ended before the chunked stages streamed nothing.
+    let streamed = (sink.tail.counts.stride != 0).then_some(sink.tail);
+    Ok(Completion { volume: sink.volume, origin: lo, dims, input_sites, result, streamed })
 }
 
 /// The predicted TSDF as a volume on `input`'s grid: the final distances (or, without a surface
@@ -229,7 +239,11 @@ pub fn predicted_volume(
 pub(super) fn occupancy_probabilities(done: &Completion) -> impl Fn([i32; 3]) -> Option<f32> + '_ {
     let lo = done.origin;
     let level = done.result.levels.last();
+    let streamed = done.streamed.as_ref().map(|t| &t.probabilities);
     move |v: [i32; 3]| {
+        if let Some(p) = streamed {
+            return p.get(v);
+        }
         let level = level?;
         let row = level.set.find(Coord::new(0, v[0] - lo[0], v[1] - lo[1], v[2] - lo[2]))?;
         let l = level.occ[row as usize];

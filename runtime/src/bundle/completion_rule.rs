@@ -297,50 +297,45 @@ impl CompletionRule {
             None => &none,
         };
         let mut stats = RuleStats::default();
-        let mut out = TsdfVolume::new(*prediction.grid(), prediction.truncation());
-        // Counted first: sized once instead of grown (the scene's largest list here).
-        let count = prediction.blocks().iter().map(|b| (0..BLOCK_VOXELS).filter(|&i| b.sample(i).is_some()).count()).sum();
-        let mut predicted: Vec<([i32; 3], f32, f32)> = Vec::with_capacity(count);
-        predicted.extend(
+        // Every predicted voxel, in the volume's block order (read twice rather than listed: the
+        // scene's largest list would be this one).
+        let predicted = || {
             prediction
                 .blocks()
                 .iter()
-                .flat_map(|b| (0..BLOCK_VOXELS).filter_map(move |i| b.sample(i).map(|(s, w)| (voxel_of(b.coord, i), s, w)))),
-        );
-        let unobserved: Vec<bool> = predicted.iter().map(|p| input.get(p.0) == VoxelValue::Unobserved).collect();
-        stats.unobserved_predicted = unobserved.iter().filter(|&&u| u).count();
+                .flat_map(|b| (0..BLOCK_VOXELS).filter_map(move |i| b.sample(i).map(|(s, w)| (voxel_of(b.coord, i), s, w))))
+        };
+        let unobserved = |v: [i32; 3]| input.get(v) == VoxelValue::Unobserved;
+        stats.unobserved_predicted = predicted().filter(|p| unobserved(p.0)).count();
         if stats.unobserved_predicted == 0 {
             return Ok((prediction.clone(), stats));
         }
-        let grid = BoxGrid::around(predicted.iter().map(|p| p.0));
+        let grid = BoxGrid::around(predicted().map(|p| p.0));
         grid.check_budget(budget, tests.len())?;
         let states = grid.states(input);
         let per_term = passes(&tests, &states, &grid);
-        // Per predicted voxel, whether the rule keeps it (observed voxels always are).
-        let keeps: Vec<bool> = predicted
-            .iter()
-            .zip(&unobserved)
-            .map(|(p, &u)| {
-                let i = grid.index(p.0);
-                let likely = |conf: Option<f32>| conf.is_none_or(|c| probability(p.0).is_some_and(|q| q >= c));
-                !u || self.terms.iter().zip(&per_term).any(|(t, pass)| pass[i] && likely(t.conf))
-            })
-            .collect();
+        // Whether the rule keeps an unobserved predicted voxel (observed ones always are).
+        let keeps = |v: [i32; 3]| {
+            let i = grid.index(v);
+            let likely = |conf: Option<f32>| conf.is_none_or(|c| probability(v).is_some_and(|q| q >= c));
+            self.terms.iter().zip(&per_term).any(|(t, pass)| pass[i] && likely(t.conf))
+        };
         // A kept completion voxel's surface must stay closed: a removed voxel next to a kept
         // completion voxel of the other sign (a zero crossing between them) is kept too, so the
         // rule trims at most one voxel past the surfaces it keeps instead of opening them (the
         // floor under a table whose crossing lies just below the observed floor's band).
-        let completed: rustc_hash::FxHashMap<[i32; 3], f32> =
-            predicted.iter().zip(&unobserved).zip(&keeps).filter(|&((_, &u), &k)| u && k).map(|((p, _), _)| (p.0, p.1)).collect();
         let closes = |v: [i32; 3], sdf: f32| {
             (0..6).any(|n| {
                 let mut w = v;
                 w[n / 2] += if n % 2 == 0 { 1 } else { -1 };
-                completed.get(&w).is_some_and(|&t| (t > 0.0) != (sdf > 0.0))
+                matches!(prediction.get(w), VoxelValue::Fused { sdf: t, .. } if (t > 0.0) != (sdf > 0.0))
+                    && unobserved(w)
+                    && keeps(w)
             })
         };
-        for ((&(v, sdf, weight), &unobs), &keep) in predicted.iter().zip(&unobserved).zip(&keeps) {
-            if !unobs || keep || closes(v, sdf) {
+        let mut out = TsdfVolume::new(*prediction.grid(), prediction.truncation());
+        for (v, sdf, weight) in predicted() {
+            if !unobserved(v) || keeps(v) || closes(v, sdf) {
                 out.set_fused(v, sdf, weight).map_err(|_| CompletionRuleError::Grids(vp, vi))?;
             } else {
                 stats.removed += 1;

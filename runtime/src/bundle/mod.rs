@@ -18,6 +18,7 @@ mod program;
 mod rotation_ensemble;
 mod scene_parts;
 mod site_funnel;
+mod streamed_tail;
 mod weights;
 
 pub use blend::{BlendError, BlendStats, annotate_blended, blend_completion, voxel_ratio};
@@ -43,4 +44,5 @@ pub use program::Program;
 pub use rotation_ensemble::{TurnEnsemble, VoteStats, complete_turned, turn_volume, turn_voxel};
 pub use scene_parts::{PART_GAP_M, PartsCompletion, PartsError, complete_parts, split_parts};
 pub use site_funnel::{SiteFunnel, StageSites};
+pub use streamed_tail::{FinestProbabilities, StreamedTail, TailCounts};
 pub use weights::Weights;

@@ -204,9 +204,17 @@ fn merge(input: &TsdfVolume, parts: Vec<Completion>) -> Result<Completion, Compl
     let mut levels: BTreeMap<usize, (u32, Merged)> = BTreeMap::new();
     let (mut surface, mut surface_sdf, mut has_surface) = (Vec::new(), Vec::new(), false);
     let mut input_sites = 0;
+    let mut streamed: Option<super::StreamedTail> = None;
     let range = |e: crate::fusion::OutOfRange| CompleteError::Mismatch(e.to_string());
     for p in parts {
         input_sites += p.input_sites;
+        if let Some(t) = p.streamed {
+            let all = streamed.get_or_insert_with(Default::default);
+            all.probabilities.absorb(t.probabilities);
+            let (level, stride) = (t.counts.level, t.counts.stride);
+            all.counts.add(&t.counts);
+            (all.counts.level, all.counts.stride) = (level, stride);
+        }
         for b in p.volume.blocks() {
             if volume.block(b.coord).is_none() {
                 volume.insert_block(b).map_err(range)?;
@@ -251,7 +259,7 @@ fn merge(input: &TsdfVolume, parts: Vec<Completion>) -> Result<Completion, Compl
     if has_surface {
         result.surface = Some((set(surface, 1)?, surface_sdf));
     }
-    Ok(Completion { volume, origin: lo, dims, input_sites, result })
+    Ok(Completion { volume, origin: lo, dims, input_sites, result, streamed })
 }
 
 #[cfg(test)]
@@ -265,7 +273,7 @@ mod tests {
         for (k, &v) in voxels.iter().enumerate() {
             volume.set_fused(v, k as f32 * 0.1, 1.0).expect("in range");
         }
-        Completion { volume, origin, dims: [8; 3], input_sites: voxels.len(), result: PlanResult::default() }
+        Completion { volume, origin, dims: [8; 3], input_sites: voxels.len(), result: PlanResult::default(), streamed: None }
     }
 
     #[test]

@@ -180,7 +180,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     }
     spin.finish_and_clear();
     let r = &done.result;
-    let funnel = SiteFunnel::of(r);
+    let funnel = SiteFunnel::of_completion(&done);
     let mut per_level: Vec<String> = funnel
         .stages
         .iter()
@@ -190,7 +190,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         })
         .collect();
     per_level.push(format!("surface: {} sites, {} within a voxel of it", funnel.surface_sites, funnel.surface_near));
-    let surface = r.surface.as_ref().map_or(0, |(s, _)| s.len());
+    let surface = funnel.surface_sites;
     let mut rows = vec![
         ("input", source.clone()),
         (
@@ -313,7 +313,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "parts": parts.parts.iter().map(|(o, d, n)| json!({"origin": o, "dims": d, "input_sites": n})).collect::<Vec<_>>(),
             "up": up_choice.as_ref().map(UpChoice::json),
             "occupancy_logit_threshold": m.occupancy_logit_threshold,
-            "levels": r.levels.iter().map(|l| json!({"level": l.level, "candidates": l.set.len()})).collect::<Vec<_>>(),
+            "levels": funnel.stages.iter().filter_map(|s| s.level.map(|l| json!({"level": l, "candidates": s.candidates}))).collect::<Vec<_>>(),
             "sites": funnel,
             "predicted_voxels": surface,
             "keep": rule.as_ref().map_or("all".to_string(), |(r, _)| r.to_string()),
