@@ -149,7 +149,13 @@ impl Bundle {
         // strided convolution's `downsample` of the set before.
         let max_stride = merged.values().map(|m| m.0).max().unwrap_or(1);
         let mut sets: BTreeMap<u32, Arc<CoordSet>> = BTreeMap::new();
-        let mut set = Arc::new(CoordSet::new(sites, 1)?);
+        // The input's sites come sorted: their set then needs no index here (rows are placed by
+        // binary search), and none later unless a step looks a site up.
+        let sorted = sites.windows(2).all(|w| w[0] < w[1]);
+        let mut set = Arc::new(match sorted {
+            true => CoordSet::from_sorted(sites, 1)?.ok_or_else(|| ExecuteError::Input("unsorted sites".into()))?,
+            false => CoordSet::new(sites, 1)?,
+        });
         loop {
             let stride = set.stride();
             sets.insert(stride, set.clone());
@@ -169,7 +175,8 @@ impl Bundle {
             }
             let mut data = vec![0.0f32; rows.len()];
             for (k, p) in coords.iter().enumerate() {
-                let i = set.find(*p).ok_or_else(|| ExecuteError::Input(format!("site {p:?} is not in the scene")))? as usize;
+                let row = if sorted && stride == 1 { set.find_sorted(*p) } else { set.find(*p) };
+                let i = row.ok_or_else(|| ExecuteError::Input(format!("site {p:?} is not in the scene")))? as usize;
                 data[i * c..(i + 1) * c].copy_from_slice(&rows[k * c..(k + 1) * c]);
             }
             regs[id] = Some(Reg::Sparse { set: set.clone(), c, data });

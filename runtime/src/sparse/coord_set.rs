@@ -1,5 +1,6 @@
 //! A set of sparse sites with a hash index (coordinate → row).
 
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use rustc_hash::FxHashMap;
@@ -12,10 +13,12 @@ static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 /// coordinate key to row.
 ///
 /// Every set gets a process-unique [`CoordSet::id`], so kernel maps between sets can be cached.
+/// A set made from sorted coordinates ([`CoordSet::from_sorted`]) builds its index on the first
+/// lookup, so a scene-sized set that is only iterated never holds one.
 #[derive(Debug)]
 pub struct CoordSet {
     coords: Vec<Coord>,
-    index: FxHashMap<u64, u32>,
+    index: OnceLock<FxHashMap<u64, u32>>,
     stride: u32,
     id: u64,
 }
@@ -33,7 +36,33 @@ impl CoordSet {
                 return Err(CoordError::Duplicate { coord: c, first: first as usize, second: row });
             }
         }
-        Ok(CoordSet { coords, index, stride, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) })
+        Ok(CoordSet { coords, index: OnceLock::from(index), stride, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) })
+    }
+
+    /// [`CoordSet::new`] for `coords` in strictly increasing order (which also makes them
+    /// distinct), without building the index until a lookup needs it; `None` if they are not
+    /// strictly increasing. Coordinates outside the packable range are errors.
+    pub fn from_sorted(coords: Vec<Coord>, stride: u32) -> Result<Option<CoordSet>, CoordError> {
+        if coords.len() > u32::MAX as usize - 1 {
+            return Err(CoordError::TooMany(coords.len()));
+        }
+        if !coords.windows(2).all(|w| w[0] < w[1]) {
+            return Ok(None);
+        }
+        for c in &coords {
+            c.key()?;
+        }
+        Ok(Some(CoordSet { coords, index: OnceLock::new(), stride, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) }))
+    }
+
+    fn index(&self) -> &FxHashMap<u64, u32> {
+        self.index.get_or_init(|| self.coords.iter().enumerate().map(|(row, c)| (c.key_unchecked(), row as u32)).collect())
+    }
+
+    /// The row of `c` if the set is sorted ([`CoordSet::from_sorted`] or any set whose
+    /// coordinates increase), by binary search: no index needed.
+    pub fn find_sorted(&self, c: Coord) -> Option<u32> {
+        self.coords.binary_search(&c).ok().map(|r| r as u32)
     }
 
     /// Number of sites.
@@ -63,12 +92,12 @@ impl CoordSet {
 
     /// The row of `c`, if present.
     pub fn find(&self, c: Coord) -> Option<u32> {
-        self.index.get(&c.key().ok()?).copied()
+        self.index().get(&c.key().ok()?).copied()
     }
 
     #[inline]
     pub(crate) fn find_key(&self, key: u64) -> Option<u32> {
-        self.index.get(&key).copied()
+        self.index().get(&key).copied()
     }
 
     /// One plus the largest batch index (0 for an empty set).
@@ -88,7 +117,7 @@ impl CoordSet {
                 (coords.len() - 1) as u32
             });
         }
-        CoordSet { coords, index: seen, stride: self.stride * 2, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) }
+        CoordSet { coords, index: OnceLock::from(seen), stride: self.stride * 2, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) }
     }
 
     /// The finer set of SG-NN's generative upsampling: the 8 children of every site, child `o`
@@ -103,12 +132,39 @@ impl CoordSet {
     /// The subset at `rows` (in that order), e.g. the sites kept by pruning.
     pub fn select(&self, rows: &[u32]) -> CoordSet {
         let coords: Vec<Coord> = rows.iter().map(|&r| self.coords[r as usize]).collect();
-        let index = coords.iter().enumerate().map(|(i, c)| (c.key_unchecked(), i as u32)).collect();
-        CoordSet { coords, index, stride: self.stride, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) }
+        let index: FxHashMap<u64, u32> = coords.iter().enumerate().map(|(i, c)| (c.key_unchecked(), i as u32)).collect();
+        CoordSet { coords, index: OnceLock::from(index), stride: self.stride, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) }
     }
 
     /// The rows whose `mask` entry is true, for [`CoordSet::select`].
     pub fn rows_where(mask: impl IntoIterator<Item = bool>) -> Vec<u32> {
         mask.into_iter().enumerate().filter(|(_, m)| *m).map(|(i, _)| i as u32).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sorted_set_finds_every_site_as_an_indexed_one_does_and_unsorted_input_is_refused() {
+        let coords: Vec<Coord> = (0..200).map(|i| Coord::new(0, i / 50, (i / 7) % 7, i % 7)).collect();
+        let mut sorted = coords.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        let lazy = CoordSet::from_sorted(sorted.clone(), 1).expect("in range").expect("sorted");
+        let eager = CoordSet::new(sorted.clone(), 1).expect("distinct");
+        for (row, &c) in sorted.iter().enumerate() {
+            assert_eq!(lazy.find_sorted(c), Some(row as u32));
+            assert_eq!(lazy.find(c), eager.find(c), "{c:?}");
+        }
+        assert_eq!(lazy.find(Coord::new(0, 99, 0, 0)), None);
+        assert_eq!(lazy.find_sorted(Coord::new(0, 99, 0, 0)), None);
+        let mut twice = sorted.clone();
+        twice.push(*sorted.last().expect("sites"));
+        assert!(CoordSet::from_sorted(twice, 1).expect("in range").is_none(), "a duplicate is not strictly increasing");
+        let mut reversed = sorted;
+        reversed.reverse();
+        assert!(CoordSet::from_sorted(reversed, 1).expect("in range").is_none());
     }
 }
