@@ -6,8 +6,9 @@
 //!
 //! For every grid it writes `OUT_DIR/input_X_Y_Z.f32` (the input, little-endian f32, a fixed
 //! seed), `OUT_DIR/tract_X_Y_Z_<output>.f32` (tract's outputs, for the peer to compare with) and
-//! one JSON line on standard output: grid, channels, plan-optimisation seconds, median and
-//! minimum milliseconds per run. tract runs on one thread.
+//! one JSON line per thread count (1 and 2: tract's matrix products run on the calling rayon pool)
+//! on standard output: grid, channels, plan-optimisation seconds, median and minimum milliseconds
+//! per run.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -97,21 +98,27 @@ fn run() -> Result<(), String> {
         for (name, (_, values)) in interface.outputs.iter().zip(&first) {
             write_f32(&out.join(format!("tract_{tag}_{name}.f32")), values).map_err(|e| e.to_string())?;
         }
-        let mut ms: Vec<f64> = (0..reps)
-            .map(|_| {
-                let t = Instant::now();
-                bundle.dense.run(shape, x.clone()).map(|_| t.elapsed().as_secs_f64() * 1e3)
-            })
-            .collect::<Result<_, _>>()?;
-        ms.sort_by(f64::total_cmp);
-        println!(
-            "{{\"runtime\":\"tract\",\"threads\":1,\"grid\":[{},{},{}],\"channels\":{c},\"first_run_s\":{first_seconds:.4},\"median_ms\":{:.3},\"min_ms\":{:.3},\"reps\":{reps}}}",
-            g[0],
-            g[1],
-            g[2],
-            ms[ms.len() / 2],
-            ms[0]
-        );
+        // tract's matrix products run on the calling rayon pool: timed on 1 and on 2 threads.
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
+            let mut ms: Vec<f64> = pool.install(|| {
+                (0..reps)
+                    .map(|_| {
+                        let t = Instant::now();
+                        bundle.dense.run(shape, x.clone()).map(|_| t.elapsed().as_secs_f64() * 1e3)
+                    })
+                    .collect::<Result<_, _>>()
+            })?;
+            ms.sort_by(f64::total_cmp);
+            println!(
+                "{{\"runtime\":\"tract\",\"threads\":{threads},\"grid\":[{},{},{}],\"channels\":{c},\"first_run_s\":{first_seconds:.4},\"median_ms\":{:.3},\"min_ms\":{:.3},\"reps\":{reps}}}",
+                g[0],
+                g[1],
+                g[2],
+                ms[ms.len() / 2],
+                ms[0]
+            );
+        }
     }
     Ok(())
 }

@@ -1,10 +1,11 @@
 //! The dense coarse stage through tract: the ONNX graph is parsed once and optimised per input
 //! shape (a plan for symbolic sizes runs 25–30× slower than one for concrete sizes), with the
-//! optimised plans cached by shape.
+//! optimised plans cached by shape. Its matrix products run on the caller's rayon pool.
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
+use tract_linalg::multithread::{Executor, multithread_tract_scope};
 use tract_onnx::prelude::*;
 
 /// One output of the dense stage: shape and values (row-major).
@@ -72,7 +73,11 @@ impl DenseStage {
     pub fn run(&self, shape: [usize; 5], data: Vec<f32>) -> Result<Vec<DenseOutputTensor>, String> {
         let plan = self.plan(shape)?;
         let input = Tensor::from_shape(&shape, &data).map_err(|e| format!("{e:#}"))?;
-        let outputs = plan.run(tvec!(input.into())).map_err(|e| format!("running the dense stage: {e:#}"))?;
+        // tract's matrix products on the caller's rayon pool (`--threads`): each output tile is
+        // computed whole by one thread, so the values do not depend on the thread count.
+        let run = || plan.run(tvec!(input.into()));
+        let outputs =
+            multithread_tract_scope(Executor::RayonGlobal, run).map_err(|e| format!("running the dense stage: {e:#}"))?;
         outputs
             .iter()
             .map(|o| {
