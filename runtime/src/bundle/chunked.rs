@@ -67,16 +67,6 @@ fn chunk_origins(dims: [usize; 3], core: usize, margin: usize) -> impl Iterator<
 /// Input sites and their TSDF values.
 type SiteValues = (Vec<Coord>, Vec<f32>);
 
-/// Adds a chunk's seconds per stage to `out`'s.
-fn add_stages(out: &mut PlanResult, stages: Vec<(String, f64)>) {
-    for (name, s) in stages {
-        match out.stages.iter_mut().find(|(n, _)| *n == name) {
-            Some(e) => e.1 += s,
-            None => out.stages.push((name, s)),
-        }
-    }
-}
-
 impl Bundle {
     /// How [`Bundle::execute_chunked`] tiles the encoder for chunks of `chunk` voxels: `(margin,
     /// core)`, the margin the encoder's receptive field needs (rounded up to the grid multiple)
@@ -130,7 +120,7 @@ impl Bundle {
             let mut input = Some((crop, values));
             self.run_steps(0..end, &mut chunk_regs, &mut input, free_space, [chunk; 3], &mut r, &maps, None)?;
             out.kernel_maps.then(&maps.stats());
-            add_stages(out, r.stages);
+            out.add_stages(r.stages);
             for (id, reg) in chunk_regs.into_iter().enumerate() {
                 let Some(Reg::Sparse { set, c, data }) = reg else { continue };
                 let s = set.stride() as i32;
@@ -343,7 +333,7 @@ impl Bundle {
                 (0..3).all(|k| g[k] >= core_lo[k] && g[k] < core_lo[k] + core as i32 && (g[k] as usize) < dims[k])
             };
             take(&r, origin, &inside)?;
-            add_stages(&mut out, r.stages);
+            out.add_stages(r.stages);
         }
         Ok((out, true))
     }

@@ -203,7 +203,7 @@ pub(super) fn complete_anchored(
     let mut sink = TailSink::new(*input.grid(), tau, m.occupancy_logit_threshold, lo);
     let result = bundle.execute_chunked_streamed(scene, c, &mut sink)?;
     // A hierarchy that ended before the chunked stages streamed nothing.
-    let streamed = (sink.tail.counts.stride != 0).then_some(sink.tail);
+    let streamed = (sink.tail.counts.level != 0).then_some(sink.tail);
     Ok(Completion { volume: sink.volume, origin: lo, dims, input_sites, result, streamed })
 }
 

@@ -81,6 +81,19 @@ pub struct PlanResult {
     pub kernel_maps: CacheStats,
 }
 
+impl PlanResult {
+    /// Adds another run's seconds per stage (a chunk's, a part's, a turned pass's) to these,
+    /// stage by stage in first-seen order.
+    pub fn add_stages(&mut self, stages: impl IntoIterator<Item = (String, f64)>) {
+        for (name, s) in stages {
+            match self.stages.iter_mut().find(|(n, _)| *n == name) {
+                Some(e) => e.1 += s,
+                None => self.stages.push((name, s)),
+            }
+        }
+    }
+}
+
 pub(super) enum Reg {
     Sparse {
         set: Arc<CoordSet>,

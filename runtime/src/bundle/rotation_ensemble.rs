@@ -126,14 +126,9 @@ pub fn complete_turned(
                 first = Some(done);
             }
             Some(f) => {
-                let r = &mut f.completion.result;
-                for (name, s) in &done.completion.result.stages {
-                    match r.stages.iter_mut().find(|(n, _)| n == name) {
-                        Some(e) => e.1 += s,
-                        None => r.stages.push((name.clone(), *s)),
-                    }
-                }
-                r.kernel_maps.then(&done.completion.result.kernel_maps);
+                let (r, pass) = (&mut f.completion.result, done.completion.result);
+                r.add_stages(pass.stages);
+                r.kernel_maps.then(&pass.kernel_maps);
             }
         }
     }

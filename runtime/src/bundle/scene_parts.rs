@@ -211,9 +211,7 @@ fn merge(input: &TsdfVolume, parts: Vec<Completion>) -> Result<Completion, Compl
         if let Some(t) = p.streamed {
             let all = streamed.get_or_insert_with(Default::default);
             all.probabilities.absorb(t.probabilities);
-            let (level, stride) = (t.counts.level, t.counts.stride);
             all.counts.add(&t.counts);
-            (all.counts.level, all.counts.stride) = (level, stride);
         }
         for b in p.volume.blocks() {
             if volume.block(b.coord).is_none() {
@@ -242,12 +240,7 @@ fn merge(input: &TsdfVolume, parts: Vec<Completion>) -> Result<Completion, Compl
             surface.extend(set.coords().iter().map(|c| moved(c, 1)));
             surface_sdf.extend(sdf);
         }
-        for (name, s) in r.stages {
-            match result.stages.iter_mut().find(|(n, _)| *n == name) {
-                Some(e) => e.1 += s,
-                None => result.stages.push((name, s)),
-            }
-        }
+        result.add_stages(r.stages);
         result.kernel_maps.then(&r.kernel_maps);
     }
     let set = |coords: Vec<Coord>, stride: u32| {

@@ -65,7 +65,7 @@ impl SiteFunnel {
             out.surface_near = sdf.iter().filter(|s| s.abs() < 1.0).count();
         }
         if let Some(t) = tail {
-            levels.push((t.level, t.stride, t.candidates, Some(t.candidate_grandparents)));
+            levels.push((t.level, 1, t.candidates, Some(t.candidate_grandparents)));
             out.surface_sites = t.surface_sites;
             out.surface_near = t.surface_near;
             surface_parents = Some(t.surface_parents);

@@ -61,10 +61,8 @@ impl FinestProbabilities {
 /// What the site funnel needs of the streamed stages ([`super::SiteFunnel::of_completion`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TailCounts {
-    /// The finest level's index.
+    /// The finest level's index (0: nothing streamed yet); its sites are at full resolution.
     pub level: usize,
-    /// Its site edge in level-0 voxels.
-    pub stride: u32,
     /// Its candidates.
     pub candidates: usize,
     /// Distinct grandparents of its candidates (sites two strides up).
@@ -80,6 +78,7 @@ pub struct TailCounts {
 impl TailCounts {
     /// Adds another part's counts.
     pub fn add(&mut self, o: &TailCounts) {
+        self.level = self.level.max(o.level);
         self.candidates += o.candidates;
         self.candidate_grandparents += o.candidate_grandparents;
         self.surface_sites += o.surface_sites;
@@ -137,8 +136,7 @@ impl TailSink {
                     l.set.stride()
                 )));
             }
-            let c = &mut self.tail.counts;
-            (c.level, c.stride) = (l.level, 1);
+            self.tail.counts.level = l.level;
             let mut grand = FxHashSet::default();
             for (i, p) in l.set.coords().iter().enumerate() {
                 if core(p, 1) {
