@@ -170,6 +170,10 @@ impl Bundle {
     }
 }
 
+/// The name of the completion rule's stage in [`PlanResult::stages`]: its region before the
+/// network (with the pruning pyramid) and its application after it.
+pub const RULE_STAGE: &str = "rule";
+
 /// Completes `input` (fused at the bundle's voxel size and truncation) on one grid over its
 /// whole extent ([`super::complete_parts`] completes parts far apart on grids of their own).
 pub fn complete_volume(bundle: &Bundle, input: &TsdfVolume) -> Result<Completion, CompleteError> {
@@ -188,20 +192,28 @@ pub(super) fn complete_anchored(
     let m = &bundle.manifest;
     let tau = m.truncation_voxels;
     let mut scene = bundle.scene_input_anchored(input, anchor)?;
+    let mut rule_seconds = None;
     if let Some(r) = prune.filter(|r| r.prunes()) {
+        let t = std::time::Instant::now();
         let region = r.region(input, scene.origin, scene.dims, &bundle.budget)?;
         scene.keep = Some(std::sync::Arc::new(super::KeepMask::new(&region, scene.dims, bundle.dense_stride() as u32)));
+        rule_seconds = Some(t.elapsed().as_secs_f64());
     }
     let (lo, dims) = (scene.origin, scene.dims);
     let input_sites = scene.sites.len();
+    // The rule's region (the first half of its time; `apply` adds the second) as a stage.
+    let with_rule = |mut result: PlanResult| {
+        result.add_stages(rule_seconds.map(|s| (RULE_STAGE.to_string(), s)));
+        result
+    };
     let Some(c) = chunk else {
-        let result = bundle.execute(scene)?;
+        let result = with_rule(bundle.execute(scene)?);
         let volume = predicted_volume(input, tau, m.occupancy_logit_threshold, lo, &result)?;
         return Ok(Completion { volume, origin: lo, dims, input_sites, result, streamed: None });
     };
     // Chunked: the finest stages go straight into the volume (memory of a chunk, not the scene).
     let mut sink = TailSink::new(*input.grid(), tau, m.occupancy_logit_threshold, lo);
-    let result = bundle.execute_chunked_streamed(scene, c, &mut sink)?;
+    let result = with_rule(bundle.execute_chunked_streamed(scene, c, &mut sink)?);
     // A hierarchy that ended before the chunked stages streamed nothing.
     let streamed = (sink.tail.counts.level != 0).then_some(sink.tail);
     Ok(Completion { volume: sink.volume, origin: lo, dims, input_sites, result, streamed })

@@ -55,9 +55,13 @@ pub const LINE_DIRECTIONS: [[i32; 3]; 13] = [
     [1, 1, 1],
 ];
 
-/// Bytes per voxel of the bounding box the sweeps take (two `u16` run lengths, the input's
-/// state and the kept flag).
+/// Bytes per voxel of the bounding box the sweeps take on one thread (two `u16` run lengths, the
+/// input's state and the kept flag); each further thread sweeping lines at once takes
+/// [`RULE_BYTES_PER_THREAD_VOXEL`] more.
 pub const RULE_BYTES_PER_VOXEL: u64 = 6;
+
+/// Bytes per voxel of the box for each thread beyond the first (its own run lengths and flags).
+pub const RULE_BYTES_PER_THREAD_VOXEL: u64 = 5;
 
 /// The rule `sgnn-infer complete` applies unless told otherwise (`--keep`): the network's
 /// completion where it fills a gap between observations at most 4 m apart, or where seen free
@@ -389,93 +393,189 @@ const SURFACE: u8 = 2;
 /// Behind a surface (a distance below −1 voxel): unobserved for the gap rule, a wall for reach.
 const BEHIND: u8 = 3;
 
-/// Run lengths that are not within the limit.
-const OPEN: u16 = u16::MAX;
+/// A run length as the sweeps store it: `u8` when every line's limit is below 255 steps (half
+/// the memory traffic), else `u16`; [`RunLength::OPEN`] for a run not within the limit.
+trait RunLength: Copy + PartialEq + Send + Sync + 'static {
+    /// Run lengths that are not within the limit.
+    const OPEN: Self;
+    fn of(steps: u16) -> Self;
+    fn steps(self) -> u16;
+}
+
+impl RunLength for u8 {
+    const OPEN: u8 = u8::MAX;
+    fn of(steps: u16) -> u8 {
+        steps as u8
+    }
+    fn steps(self) -> u16 {
+        u16::from(self)
+    }
+}
+
+impl RunLength for u16 {
+    const OPEN: u16 = u16::MAX;
+    fn of(steps: u16) -> u16 {
+        steps
+    }
+    fn steps(self) -> u16 {
+        self
+    }
+}
+
+/// The longest line limit of a test, steps (along an axis; diagonal lines take fewer).
+fn longest_steps(limit: f32) -> u16 {
+    LINE_DIRECTIONS.iter().map(|&d| max_steps(limit, d)).max().unwrap_or(0)
+}
 
 /// One sweep along `d` (`forward`: increasing `(z, y, x)`, the run back along `−d`; else the
 /// reverse), with `step(state, previous run)` giving each voxel's run, and `visit(index, run)`.
-fn sweep(
+/// Row by row: whether the previous voxel `v ∓ d` lies in the box is decided once per row and
+/// for the row's ends, not per voxel.
+fn sweep<R: RunLength>(
     grid: &BoxGrid,
     d: [i32; 3],
     forward: bool,
-    runs: &mut [u16],
-    step: impl Fn(u8, Option<u16>) -> u16,
+    runs: &mut [R],
+    step: impl Fn(u8, Option<R>) -> R,
     states: &[u8],
-    mut visit: impl FnMut(usize, u16),
+    mut visit: impl FnMut(usize, R),
 ) {
     let [nx, ny, nz] = grid.dims.map(|n| n as i32);
     let s = if forward { -1 } else { 1 };
-    let offset = (d[0] + nx * (d[1] + ny * d[2])) as isize * s as isize;
-    let inside = |x: i32, y: i32, z: i32| x >= 0 && y >= 0 && z >= 0 && x < nx && y < ny && z < nz;
-    let mut body = |x: i32, y: i32, z: i32| {
-        let i = (x + nx * (y + ny * z)) as usize;
-        let prev = inside(x + s * d[0], y + s * d[1], z + s * d[2]).then(|| runs[(i as isize + offset) as usize]);
-        runs[i] = step(states[i], prev);
-        visit(i, runs[i]);
+    let p = [s * d[0], s * d[1], s * d[2]];
+    let offset = (p[0] + nx * (p[1] + ny * p[2])) as isize;
+    // Columns whose previous voxel's x lies in the box.
+    let (xa, xb) = ((-p[0]).clamp(0, nx), (nx - p[0]).clamp(0, nx));
+    let mut row = |y: i32, z: i32| {
+        let base = (nx * (y + ny * z)) as usize;
+        let has_prev_row = (0..ny).contains(&(y + p[1])) && (0..nz).contains(&(z + p[2]));
+        let (xa, xb) = if has_prev_row { (xa as usize, xb as usize) } else { (0, 0) };
+        let mut at = |x: usize, prev: bool| {
+            let i = base + x;
+            let prev = prev.then(|| runs[(i as isize + offset) as usize]);
+            runs[i] = step(states[i], prev);
+            visit(i, runs[i]);
+        };
+        let n = nx as usize;
+        if forward {
+            (0..xa.min(n)).for_each(|x| at(x, false));
+            (xa..xb).for_each(|x| at(x, true));
+            (xb.max(xa)..n).for_each(|x| at(x, false));
+        } else {
+            (xb.max(xa)..n).rev().for_each(|x| at(x, false));
+            (xa..xb).rev().for_each(|x| at(x, true));
+            (0..xa.min(n)).rev().for_each(|x| at(x, false));
+        }
     };
     if forward {
         for z in 0..nz {
             for y in 0..ny {
-                for x in 0..nx {
-                    body(x, y, z);
-                }
+                row(y, z);
             }
         }
     } else {
         for z in (0..nz).rev() {
             for y in (0..ny).rev() {
-                for x in (0..nx).rev() {
-                    body(x, y, z);
-                }
+                row(y, z);
             }
         }
     }
+}
+
+/// `f(direction, kept, runs)` for every line direction, the directions shared out over the
+/// rayon pool's threads (each with its own flags, started from `init`, and `buffers` run-length
+/// buffers over the box), the flags then or-ed: the same flags at any thread count.
+fn over_directions<R: RunLength>(
+    init: &[bool],
+    buffers: usize,
+    f: impl Fn([i32; 3], &mut [bool], &mut [Vec<R>]) + Sync,
+) -> Vec<bool> {
+    use rayon::prelude::*;
+    let groups = sweep_threads();
+    let per_group: Vec<Vec<bool>> = (0..groups)
+        .into_par_iter()
+        .map(|g| {
+            let mut kept = init.to_vec();
+            // Every sweep writes every voxel's run, so the buffers need no reset between lines.
+            let mut runs = vec![vec![R::OPEN; init.len()]; buffers];
+            for d in LINE_DIRECTIONS.iter().skip(g).step_by(groups) {
+                f(*d, &mut kept, &mut runs);
+            }
+            kept
+        })
+        .collect();
+    let mut groups = per_group.into_iter();
+    let mut kept = groups.next().unwrap_or_else(|| init.to_vec());
+    for other in groups {
+        for (k, o) in kept.iter_mut().zip(other) {
+            *k |= o;
+        }
+    }
+    kept
+}
+
+/// How many groups of line directions sweep at once: one per thread of the rayon pool.
+fn sweep_threads() -> usize {
+    rayon::current_num_threads().clamp(1, LINE_DIRECTIONS.len())
 }
 
 /// Per voxel of `grid`: bridged (or observed) under the gap rule.
 fn bridged(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
-    let mut kept: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
-    let (mut fwd, mut bwd) = (vec![OPEN; states.len()], vec![OPEN; states.len()]);
-    for d in LINE_DIRECTIONS {
+    if longest_steps(limit) < u16::from(u8::MAX) {
+        bridged_with::<u8>(states, grid, limit)
+    } else {
+        bridged_with::<u16>(states, grid, limit)
+    }
+}
+
+fn bridged_with<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
+    let init: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
+    over_directions::<R>(&init, 2, |d, kept, runs| {
+        let [fwd, bwd] = runs else { unreachable!("two run buffers") };
         let cap = max_steps(limit, d);
         // Steps to the nearest observation behind (along −d), then ahead, within `cap` each.
-        let step = |s: u8, prev: Option<u16>| match (s, prev) {
-            (FREE | SURFACE, _) => 0,
-            (_, Some(p)) if p < cap => p + 1,
-            _ => OPEN,
+        let step = |s: u8, prev: Option<R>| match (s, prev) {
+            (FREE | SURFACE, _) => R::of(0),
+            (_, Some(p)) if p != R::OPEN && p.steps() < cap => R::of(p.steps() + 1),
+            _ => R::OPEN,
         };
-        sweep(grid, d, true, &mut fwd, step, states, |_, _| {});
-        sweep(grid, d, false, &mut bwd, step, states, |i, b| {
+        sweep(grid, d, true, fwd, step, states, |_, _| {});
+        sweep(grid, d, false, bwd, step, states, |i, b| {
             let f = fwd[i];
-            if f != OPEN && b != OPEN && u32::from(f) + u32::from(b) <= u32::from(cap) {
+            if f != R::OPEN && b != R::OPEN && u32::from(f.steps()) + u32::from(b.steps()) <= u32::from(cap) {
                 kept[i] = true;
             }
         });
-    }
-    kept
+    })
 }
 
 /// Per voxel of `grid`: reachable (or observed) under the reach rule.
 fn reachable(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
-    let mut kept: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
-    let mut runs = vec![OPEN; states.len()];
-    for d in LINE_DIRECTIONS {
+    if longest_steps(limit) < u16::from(u8::MAX) {
+        reachable_with::<u8>(states, grid, limit)
+    } else {
+        reachable_with::<u16>(states, grid, limit)
+    }
+}
+
+fn reachable_with<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
+    let init: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
+    over_directions::<R>(&init, 1, |d, kept, runs| {
         let cap = max_steps(limit, d);
         // Steps through unobserved voxels to seen free space; OPEN past a surface or the cap.
-        let step = |s: u8, prev: Option<u16>| match (s, prev) {
-            (FREE, _) => 0,
-            (UNOBSERVED, Some(p)) if p < cap => p + 1,
-            _ => OPEN,
+        let step = |s: u8, prev: Option<R>| match (s, prev) {
+            (FREE, _) => R::of(0),
+            (UNOBSERVED, Some(p)) if p != R::OPEN && p.steps() < cap => R::of(p.steps() + 1),
+            _ => R::OPEN,
         };
         for forward in [true, false] {
-            sweep(grid, d, forward, &mut runs, step, states, |i, r| {
-                if r != OPEN {
+            sweep(grid, d, forward, &mut runs[0], step, states, |i, r| {
+                if r != R::OPEN {
                     kept[i] = true;
                 }
             });
         }
-    }
-    kept
+    })
 }
 
 /// A dense box of voxels, x fastest.
@@ -503,9 +603,11 @@ impl BoxGrid {
 
     /// The sweeps' memory over this box, checked against `budget` before it is taken.
     /// (`terms` of the rule: each holds a flag per voxel beyond the one rule's
-    /// [`RULE_BYTES_PER_VOXEL`], and each may sweep two more tests).
+    /// [`RULE_BYTES_PER_VOXEL`], and each may sweep two more tests; the lines are swept by
+    /// [`sweep_threads`] threads at once).
     fn check_budget(&self, budget: &crate::MemoryBudget, terms: usize) -> Result<(), CompletionRuleError> {
-        let per_voxel = RULE_BYTES_PER_VOXEL + 3 * terms.saturating_sub(1) as u64;
+        let threads = sweep_threads().saturating_sub(1) as u64;
+        let per_voxel = RULE_BYTES_PER_VOXEL + RULE_BYTES_PER_THREAD_VOXEL * threads + 3 * terms.saturating_sub(1) as u64;
         budget.check(
             format!("the completion rule's sweeps over {:?} voxels", self.dims),
             crate::MemoryBudget::bytes_of(self.len() as u64, per_voxel),
@@ -691,6 +793,12 @@ mod tests {
                 removed[k] += stats.removed;
                 kept_unobserved[k] += stats.unobserved_predicted - stats.removed;
             }
+            // Limits of 255 steps and more sweep with `u16` run lengths instead of `u8`.
+            let long = CompletionRule {
+                terms: vec![rule(RuleKind::Gap, 300.0 + case as f32).terms[0], rule(RuleKind::Reach, 256.0).terms[0]],
+            };
+            let (kept, _) = long.apply(&pred, &input, &Default::default()).unwrap();
+            assert_eq!(kept.observed_voxels(), reference(&long, &pred, &input), "case {case} {long}");
         }
         // Both outcomes occur for both rules.
         assert!(removed.iter().chain(&kept_unobserved).all(|&n| n > 100), "{removed:?} {kept_unobserved:?}");

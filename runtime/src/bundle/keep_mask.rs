@@ -46,15 +46,22 @@ impl MaskLevel {
         level
     }
 
-    /// Cells set here or in a 26-neighbour.
+    /// Cells set here or in a 26-neighbour: the 3 × 3 × 3 dilation as three dilations along one
+    /// axis each (the same cells; 9 lookups per cell instead of up to 27).
     fn dilated(&self) -> MaskLevel {
         let d = self.dims;
-        MaskLevel::from_fn(d, |c| {
-            (0..27).any(|o| {
-                let n = [c[0] as i64 + o % 3 - 1, c[1] as i64 + (o / 3) % 3 - 1, c[2] as i64 + o / 9 - 1];
-                (0..3).all(|k| n[k] >= 0 && (n[k] as usize) < d[k]) && self.get(n.map(|v| v as usize))
-            })
-        })
+        let mut out = self.clone();
+        for axis in 0..3 {
+            let prev = out;
+            out = MaskLevel::from_fn(d, |c| {
+                (c[axis].saturating_sub(1)..(c[axis] + 2).min(d[axis])).any(|v| {
+                    let mut n = c;
+                    n[axis] = v;
+                    prev.get(n)
+                })
+            });
+        }
+        out
     }
 }
 

@@ -25,12 +25,12 @@ pub use blend::{BlendError, BlendStats, annotate_blended, blend_completion, voxe
 pub use bundle::{Bundle, BundleError, validate_plan};
 pub use chunked::{chunk_layout, complete_volume_chunked};
 pub use completion::{
-    CompleteError, Completion, SceneInput, SurfaceAreas, annotate_mesh, complete_volume, input_surface_areas, predicted_volume,
-    scene_input, surface_areas,
+    CompleteError, Completion, RULE_STAGE, SceneInput, SurfaceAreas, annotate_mesh, complete_volume, input_surface_areas,
+    predicted_volume, scene_input, surface_areas,
 };
 pub use completion_rule::{
-    CompletionRule, CompletionRuleError, DEFAULT_RULE, LINE_DIRECTIONS, MAX_RULE_VOXELS, RULE_BYTES_PER_VOXEL, RuleKind,
-    RuleStats,
+    CompletionRule, CompletionRuleError, DEFAULT_RULE, LINE_DIRECTIONS, MAX_RULE_VOXELS, RULE_BYTES_PER_THREAD_VOXEL,
+    RULE_BYTES_PER_VOXEL, RuleKind, RuleStats,
 };
 pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};

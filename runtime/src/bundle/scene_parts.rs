@@ -154,8 +154,10 @@ pub fn complete_parts(
         let mut done = complete_anchored(bundle, part, chunk, anchor, rule)?;
         let stats = match rule {
             Some(r) => {
+                let t = std::time::Instant::now();
                 let (kept, stats) = r.apply_to(&done, part, &bundle.budget)?;
                 done.volume = kept;
+                done.result.add_stages([(super::RULE_STAGE.to_string(), t.elapsed().as_secs_f64())]);
                 Some(stats)
             }
             None => None,
