@@ -428,9 +428,10 @@ fn longest_steps(limit: f32) -> u16 {
 }
 
 /// One sweep along `d` (`forward`: increasing `(z, y, x)`, the run back along `−d`; else the
-/// reverse), with `step(state, previous run)` giving each voxel's run, and `visit(index, run)`.
-/// Row by row: whether the previous voxel `v ∓ d` lies in the box is decided once per row and
-/// for the row's ends, not per voxel.
+/// reverse), with `step(state, previous run)` giving each voxel's run, and `visit(start, runs)`
+/// after each row of the box (`start`: the row's first voxel index). Row by row: whether the
+/// previous voxel `v ∓ d` lies in the box is decided once per row and for the row's ends, and a
+/// row whose previous voxels lie in another row runs as one loop over slices (vectorisable).
 fn sweep<R: RunLength>(
     grid: &BoxGrid,
     d: [i32; 3],
@@ -438,34 +439,51 @@ fn sweep<R: RunLength>(
     runs: &mut [R],
     step: impl Fn(u8, Option<R>) -> R,
     states: &[u8],
-    mut visit: impl FnMut(usize, R),
+    mut visit: impl FnMut(usize, &[R]),
 ) {
     let [nx, ny, nz] = grid.dims.map(|n| n as i32);
+    let n = nx as usize;
     let s = if forward { -1 } else { 1 };
     let p = [s * d[0], s * d[1], s * d[2]];
     let offset = (p[0] + nx * (p[1] + ny * p[2])) as isize;
     // Columns whose previous voxel's x lies in the box.
-    let (xa, xb) = ((-p[0]).clamp(0, nx), (nx - p[0]).clamp(0, nx));
+    let (xa, xb) = ((-p[0]).clamp(0, nx) as usize, (nx - p[0]).clamp(0, nx) as usize);
     let mut row = |y: i32, z: i32| {
         let base = (nx * (y + ny * z)) as usize;
-        let has_prev_row = (0..ny).contains(&(y + p[1])) && (0..nz).contains(&(z + p[2]));
-        let (xa, xb) = if has_prev_row { (xa as usize, xb as usize) } else { (0, 0) };
-        let mut at = |x: usize, prev: bool| {
-            let i = base + x;
-            let prev = prev.then(|| runs[(i as isize + offset) as usize]);
-            runs[i] = step(states[i], prev);
-            visit(i, runs[i]);
-        };
-        let n = nx as usize;
-        if forward {
-            (0..xa.min(n)).for_each(|x| at(x, false));
-            (xa..xb).for_each(|x| at(x, true));
-            (xb.max(xa)..n).for_each(|x| at(x, false));
+        let st = &states[base..base + n];
+        if p[1] == 0 && p[2] == 0 {
+            // Along x: each voxel's previous one is its neighbour in the row, a serial chain.
+            let r = &mut runs[base..base + n];
+            if p[0] < 0 {
+                for x in 0..n {
+                    r[x] = step(st[x], x.checked_sub(1).map(|w| r[w]));
+                }
+            } else {
+                for x in (0..n).rev() {
+                    r[x] = step(st[x], r.get(x + 1).copied());
+                }
+            }
+        } else if !((0..ny).contains(&(y + p[1])) && (0..nz).contains(&(z + p[2]))) {
+            for (r, &q) in runs[base..base + n].iter_mut().zip(st) {
+                *r = step(q, None);
+            }
         } else {
-            (xb.max(xa)..n).rev().for_each(|x| at(x, false));
-            (xa..xb).rev().for_each(|x| at(x, true));
-            (0..xa.min(n)).rev().for_each(|x| at(x, false));
+            // The previous row lies before this one (offset < 0) or after it, disjoint from it.
+            let (cur, prev): (&mut [R], &[R]) = if offset < 0 {
+                let (before, from) = runs.split_at_mut(base);
+                (&mut from[..n], &before[((base + xa) as isize + offset) as usize..][..xb - xa])
+            } else {
+                let (upto, after) = runs.split_at_mut(base + n);
+                (&mut upto[base..], &after[offset as usize + xa - n..][..xb - xa])
+            };
+            for x in (0..xa).chain(xb..n) {
+                cur[x] = step(st[x], None);
+            }
+            for ((r, &q), &before) in cur[xa..xb].iter_mut().zip(&st[xa..xb]).zip(prev) {
+                *r = step(q, Some(before));
+            }
         }
+        visit(base, &runs[base..base + n]);
     };
     if forward {
         for z in 0..nz {
@@ -540,10 +558,9 @@ fn bridged_with<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<
             _ => R::OPEN,
         };
         sweep(grid, d, true, fwd, step, states, |_, _| {});
-        sweep(grid, d, false, bwd, step, states, |i, b| {
-            let f = fwd[i];
-            if f != R::OPEN && b != R::OPEN && u32::from(f.steps()) + u32::from(b.steps()) <= u32::from(cap) {
-                kept[i] = true;
+        sweep(grid, d, false, bwd, step, states, |start, row| {
+            for ((k, &f), &b) in kept[start..start + row.len()].iter_mut().zip(&fwd[start..]).zip(row) {
+                *k |= f != R::OPEN && b != R::OPEN && u32::from(f.steps()) + u32::from(b.steps()) <= u32::from(cap);
             }
         });
     })
@@ -569,9 +586,9 @@ fn reachable_with<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Ve
             _ => R::OPEN,
         };
         for forward in [true, false] {
-            sweep(grid, d, forward, &mut runs[0], step, states, |i, r| {
-                if r != R::OPEN {
-                    kept[i] = true;
+            sweep(grid, d, forward, &mut runs[0], step, states, |start, row| {
+                for (k, &r) in kept[start..start + row.len()].iter_mut().zip(row) {
+                    *k |= r != R::OPEN;
                 }
             });
         }
