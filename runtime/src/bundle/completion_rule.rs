@@ -361,9 +361,13 @@ fn passes(terms: &[Vec<(RuleKind, f32)>], states: &[u8], grid: &BoxGrid) -> Vec<
             let at = match swept.iter().position(|(k, _)| *k == key) {
                 Some(at) => at,
                 None => {
-                    let pass = match kind {
-                        RuleKind::Gap => bridged(states, grid, limit),
-                        RuleKind::Reach => reachable(states, grid, limit),
+                    // `u8` run lengths when every line's limit fits them.
+                    let narrow = longest_steps(limit) < u16::from(u8::MAX);
+                    let pass = match (kind, narrow) {
+                        (RuleKind::Gap, true) => bridged::<u8>(states, grid, limit),
+                        (RuleKind::Gap, false) => bridged::<u16>(states, grid, limit),
+                        (RuleKind::Reach, true) => reachable::<u8>(states, grid, limit),
+                        (RuleKind::Reach, false) => reachable::<u16>(states, grid, limit),
                     };
                     swept.push((key, pass));
                     swept.len() - 1
@@ -394,7 +398,8 @@ const SURFACE: u8 = 2;
 const BEHIND: u8 = 3;
 
 /// A run length as the sweeps store it: `u8` when every line's limit is below 255 steps (half
-/// the memory traffic), else `u16`; [`RunLength::OPEN`] for a run not within the limit.
+/// the memory traffic), else `u16`; [`RunLength::OPEN`] for a run not within the limit (every
+/// limit is below it, so `steps() < cap` is false for it).
 trait RunLength: Copy + PartialEq + Send + Sync + 'static {
     /// Run lengths that are not within the limit.
     const OPEN: Self;
@@ -501,14 +506,17 @@ fn sweep<R: RunLength>(
 }
 
 /// `f(direction, kept, runs)` for every line direction, the directions shared out over the
-/// rayon pool's threads (each with its own flags, started from `init`, and `buffers` run-length
-/// buffers over the box), the flags then or-ed: the same flags at any thread count.
+/// rayon pool's threads (each with its own flags, started as the voxels the input observed, and
+/// `buffers` run-length buffers over the box), the flags then or-ed: the same flags at any
+/// thread count.
 fn over_directions<R: RunLength>(
-    init: &[bool],
+    states: &[u8],
     buffers: usize,
     f: impl Fn([i32; 3], &mut [bool], &mut [Vec<R>]) + Sync,
 ) -> Vec<bool> {
     use rayon::prelude::*;
+    let init: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
+    let init = init.as_slice();
     let groups = sweep_threads();
     let per_group: Vec<Vec<bool>> = (0..groups)
         .into_par_iter()
@@ -538,23 +546,14 @@ fn sweep_threads() -> usize {
 }
 
 /// Per voxel of `grid`: bridged (or observed) under the gap rule.
-fn bridged(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
-    if longest_steps(limit) < u16::from(u8::MAX) {
-        bridged_with::<u8>(states, grid, limit)
-    } else {
-        bridged_with::<u16>(states, grid, limit)
-    }
-}
-
-fn bridged_with<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
-    let init: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
-    over_directions::<R>(&init, 2, |d, kept, runs| {
+fn bridged<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
+    over_directions::<R>(states, 2, |d, kept, runs| {
         let [fwd, bwd] = runs else { unreachable!("two run buffers") };
         let cap = max_steps(limit, d);
         // Steps to the nearest observation behind (along −d), then ahead, within `cap` each.
         let step = |s: u8, prev: Option<R>| match (s, prev) {
             (FREE | SURFACE, _) => R::of(0),
-            (_, Some(p)) if p != R::OPEN && p.steps() < cap => R::of(p.steps() + 1),
+            (_, Some(p)) if p.steps() < cap => R::of(p.steps() + 1),
             _ => R::OPEN,
         };
         sweep(grid, d, true, fwd, step, states, |_, _| {});
@@ -567,22 +566,13 @@ fn bridged_with<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<
 }
 
 /// Per voxel of `grid`: reachable (or observed) under the reach rule.
-fn reachable(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
-    if longest_steps(limit) < u16::from(u8::MAX) {
-        reachable_with::<u8>(states, grid, limit)
-    } else {
-        reachable_with::<u16>(states, grid, limit)
-    }
-}
-
-fn reachable_with<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
-    let init: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
-    over_directions::<R>(&init, 1, |d, kept, runs| {
+fn reachable<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
+    over_directions::<R>(states, 1, |d, kept, runs| {
         let cap = max_steps(limit, d);
         // Steps through unobserved voxels to seen free space; OPEN past a surface or the cap.
         let step = |s: u8, prev: Option<R>| match (s, prev) {
             (FREE, _) => R::of(0),
-            (UNOBSERVED, Some(p)) if p != R::OPEN && p.steps() < cap => R::of(p.steps() + 1),
+            (UNOBSERVED, Some(p)) if p.steps() < cap => R::of(p.steps() + 1),
             _ => R::OPEN,
         };
         for forward in [true, false] {
