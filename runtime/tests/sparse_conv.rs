@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use sgnn_runtime::SplitMix64;
 use sgnn_runtime::sparse::{
     BatchNorm, COORD_MAX, COORD_MIN, ConvWeights, Coord, CoordError, CoordSet, DenseGrid, KernelMap, KernelMapCache, Linear,
-    RowMap, concat_skip, concat_skip_backward, conv_backward, conv_forward, conv_forward_from_parents, conv_input_grad,
+    RowMap, concat_skip, concat_skip_backward, conv_backward, conv_forward, conv_forward_of_children, conv_input_grad,
     gather_rows, scatter_add_rows,
 };
 
@@ -382,24 +382,42 @@ fn child_expansion_unpooling_and_skip_joins_match_their_definitions() {
 }
 
 #[test]
-fn a_convolution_on_children_reads_their_parents_bit_for_bit() {
-    // The executor's fused expansion: the submanifold convolution of the children, with each
-    // child's features its parent's, computed from the parents' rows without the 8× copy.
+fn the_convolution_of_children_computed_on_their_parents() {
+    // The executor's fused expansion: the submanifold convolution of all eight children of
+    // every site, each child carrying its parent's features, from the parents' rows and map
+    // with folded weights — against the convolution of the expanded rows on the children's map.
     let mut rng = SplitMix64::new(21);
-    let coarse = CoordSet::new(coords(&mut rng, 2, 150, true), 2).expect("set");
-    let children = coarse.children().expect("children");
-    for (ci, co, bias, relu) in [(5, 7, true, true), (16, 16, false, false), (32, 16, true, false)] {
-        let x = random(&mut rng, coarse.len() * ci);
-        let w = weights(&mut rng, 27, ci, co, bias);
-        let expanded = gather_rows(&x, ci, &RowMap::expansion(coarse.len()));
-        let map = KernelMap::submanifold(&children, 3).expect("map");
-        let want = conv_forward(&expanded, &map, &w, relu).expect("expanded");
-        let got = conv_forward_from_parents(&x, map, &w, relu).expect("from parents");
-        assert_eq!(got.len(), want.len());
-        assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "C {ci} → {co}: bit-identical");
-        let short = &x[..x.len() - ci];
-        let map = KernelMap::submanifold(&children, 3).expect("map");
-        assert!(conv_forward_from_parents(short, map, &w, relu).is_err(), "a parent row missing is an error");
+    for (slab, batches) in [(true, 2), (false, 1)] {
+        let coarse = CoordSet::new(coords(&mut rng, batches, 150, slab), 2).expect("set");
+        let children = coarse.children().expect("children");
+        let parent_map = KernelMap::submanifold(&coarse, 3).expect("parents' map");
+        let child_map = KernelMap::submanifold(&children, 3).expect("children's map");
+        for (ci, co, bias, relu) in
+            [(5, 7, true, true), (16, 16, false, false), (48, 16, true, false), (8, 40, false, true), (3, 50, true, false)]
+        {
+            let x = random(&mut rng, coarse.len() * ci);
+            let w = weights(&mut rng, 27, ci, co, bias);
+            let expanded = gather_rows(&x, ci, &RowMap::expansion(coarse.len()));
+            let want = conv_forward(&expanded, &child_map, &w, relu).expect("expanded");
+            let got = conv_forward_of_children(&x, &parent_map, &w, relu).expect("from parents");
+            assert_eq!(got.len(), want.len());
+            let scale = want.iter().fold(1.0f32, |m, v| m.max(v.abs()));
+            let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+            assert!(worst <= 1e-5 * scale, "C {ci} → {co}: worst {worst} of {scale}");
+            let single = in_pool(1, || conv_forward_of_children(&x, &parent_map, &w, relu).expect("one thread"));
+            assert!(
+                single.iter().zip(&got).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "C {ci} → {co}: the same bits on one thread"
+            );
+            let short = &x[..x.len() - ci];
+            assert!(conv_forward_of_children(short, &parent_map, &w, relu).is_err(), "a parent row missing is an error");
+        }
+        let down = KernelMap::down(&children, &coarse).expect("down map");
+        let w = weights(&mut rng, 27, 4, 4, false);
+        assert!(
+            conv_forward_of_children(&random(&mut rng, children.len() * 4), &down, &w, false).is_err(),
+            "not a submanifold map"
+        );
     }
 }
 

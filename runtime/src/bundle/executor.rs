@@ -7,7 +7,7 @@ use std::time::Instant;
 use super::program::{Program, RegId, Step};
 use super::{Bundle, ConvKind, FREE_SPACE_CHANNELS, FreeSpaceGrid, PlanOp, SceneInput};
 use crate::sparse::{
-    CacheStats, Coord, CoordError, CoordSet, KernelMapCache, RowMap, concat_skip, conv_forward, conv_forward_from_parents,
+    CacheStats, Coord, CoordError, CoordSet, KernelMapCache, RowMap, concat_skip, conv_forward, conv_forward_of_children,
     gather_rows,
 };
 
@@ -100,10 +100,12 @@ pub(super) enum Reg {
         c: usize,
         data: Vec<f32>,
     },
-    /// The children of `parents`' sites (`set`), each with its parent's `c` features, for the
-    /// one convolution that reads them ([`Program`]'s fused expansions).
+    /// The children (`set`) of `parent_set`'s sites, each with its parent's features
+    /// (`parents`, one row per parent), for the one convolution that reads them ([`Program`]'s
+    /// fused expansions).
     Expanded {
         set: Arc<CoordSet>,
+        parent_set: Arc<CoordSet>,
         parents: Vec<f32>,
     },
     Dense {
@@ -232,13 +234,19 @@ impl Bundle {
                 Step::Conv { input: r, out: o, kind: ConvKind::Submanifold, weights, relu }
                     if matches!(regs.get(*r), Some(Some(Reg::Expanded { .. }))) =>
                 {
-                    // A fused expansion: the children's map reads the parents' rows.
-                    let Some(Reg::Expanded { set, parents }) = regs[*r].take() else { return Err(missing(*r)) };
+                    // A fused expansion: the children's convolution computed on the parents,
+                    // with the parents' own map.
+                    let Some(Reg::Expanded { set, parent_set, parents }) = regs[*r].take() else { return Err(missing(*r)) };
                     let y = if set.is_empty() {
                         Vec::new()
                     } else {
-                        let map = maps.submanifold_once(&set, 3).ok_or_else(|| err("no kernel map".into()))?;
-                        conv_forward_from_parents(&parents, map, weights, *relu).map_err(|e| err(e.to_string()))?
+                        let map = maps.submanifold(&parent_set, 3).ok_or_else(|| err("no kernel map".into()))?;
+                        let y = conv_forward_of_children(&parents, &map, weights, *relu).map_err(|e| err(e.to_string()))?;
+                        if p.map_dies[i] {
+                            drop(map);
+                            maps.forget_submanifold(&parent_set, 3);
+                        }
+                        y
                     };
                     (*o, Reg::Sparse { set, c: weights.c_out, data: y })
                 }
@@ -318,7 +326,7 @@ impl Bundle {
                         bytes,
                         "complete the scene in chunks (--chunk 128), raise --occupancy-threshold, or raise --max-memory",
                     )?;
-                    (*o, Reg::Expanded { set: Arc::new(set.children()?), parents: x })
+                    (*o, Reg::Expanded { set: Arc::new(set.children()?), parent_set: set, parents: x })
                 }
                 Step::Expand { input: r, out: o } => {
                     let (set, c, x) = sparse_register(p, i, regs, *r)?;

@@ -313,24 +313,9 @@ impl Program {
         for (r, &last) in last_use.iter().enumerate() {
             frees[last].push(r);
         }
-        // A kernel map is identified by its sets and kind; the last convolution using it drops
-        // it from the cache.
-        let map_of = |step: &Step| match step {
-            Step::Conv { input, out, kind, .. } => match (b.slots[*input], b.slots[*out]) {
-                (Slot::Sparse { set: a, .. }, Slot::Sparse { set: o, .. }) => Some((a, o, *kind == ConvKind::Down)),
-                _ => None,
-            },
-            _ => None,
-        };
-        let mut map_dies = vec![false; steps.len()];
-        let mut seen = std::collections::HashSet::new();
-        for (i, step) in steps.iter().enumerate().rev() {
-            if let Some(key) = map_of(step) {
-                map_dies[i] = seen.insert(key);
-            }
-        }
         // An expansion read only by one submanifold convolution is fused into it: the
-        // convolution reads the parents' rows instead of eight copies of each.
+        // convolution is computed on the parents' rows (`conv_forward_of_children`), never on
+        // eight copies of each.
         let mut readers = vec![0usize; b.slots.len()];
         for step in &steps {
             for r in step.reads() {
@@ -349,6 +334,37 @@ impl Program {
                 _ => false,
             })
             .collect();
+        // A kernel map is identified by its sets and kind; the last convolution using it drops
+        // it from the cache. The convolution of a fused expansion's children uses its parents'
+        // submanifold map.
+        let parent_of: HashMap<RegId, RegId> = steps
+            .iter()
+            .zip(&fused_expand)
+            .filter_map(|(step, &fused)| match step {
+                Step::Expand { input, out } if fused => Some((*out, *input)),
+                _ => None,
+            })
+            .collect();
+        let map_of = |step: &Step| match step {
+            Step::Conv { input, out, kind, .. } => {
+                let (input, out) = match parent_of.get(input) {
+                    Some(&parent) => (parent, parent),
+                    None => (*input, *out),
+                };
+                match (b.slots[input], b.slots[out]) {
+                    (Slot::Sparse { set: a, .. }, Slot::Sparse { set: o, .. }) => Some((a, o, *kind == ConvKind::Down)),
+                    _ => None,
+                }
+            }
+            _ => None,
+        };
+        let mut map_dies = vec![false; steps.len()];
+        let mut seen = std::collections::HashSet::new();
+        for (i, step) in steps.iter().enumerate().rev() {
+            if let Some(key) = map_of(step) {
+                map_dies[i] = seen.insert(key);
+            }
+        }
         Ok(Program {
             steps,
             slots: b.slots,

@@ -46,7 +46,7 @@ pub struct SparseConvError {
     pub found: usize,
 }
 
-fn check(what: &'static str, found: usize, expected: usize) -> Result<(), SparseConvError> {
+pub(super) fn check(what: &'static str, found: usize, expected: usize) -> Result<(), SparseConvError> {
     if found == expected { Ok(()) } else { Err(SparseConvError { what, expected, found }) }
 }
 
@@ -277,35 +277,6 @@ pub fn conv_forward(x: &[f32], map: &KernelMap, weights: &ConvWeights, relu: boo
     // calloc'd and untouched: `table_conv` writes every chunk before reading it.
     let mut y = vec![0.0f32; map.n_out() * co];
     table_conv(x, ci, map.table(), map.volume(), &weights.w, co, weights.bias.as_deref(), relu, &mut y);
-    Ok(y)
-}
-
-/// [`conv_forward`] on the children of SG-NN's generative upsampling without materialising
-/// them: child row `8r + o` carries parent row `r`'s features (as [`super::CoordSet::children`]
-/// orders the children and the expansion copies them), so `parents` holds one row per parent and
-/// `map`, the submanifold map of the children, is consumed and rewritten to read parent rows.
-/// The same values are multiplied in the same order as with the expanded rows, so the output is
-/// bit-identical, without the `8 × parents × c_in` copy.
-///
-/// # Shapes
-/// * `parents`: `[map.n_in() / 8, c_in]` → returns `[map.n_out(), c_out]`.
-pub fn conv_forward_from_parents(
-    parents: &[f32],
-    mut map: KernelMap,
-    weights: &ConvWeights,
-    relu: bool,
-) -> Result<Vec<f32>, SparseConvError> {
-    weights.validate(&map)?;
-    let (ci, co) = (weights.c_in, weights.c_out);
-    check("children of the parents", map.n_in(), 8 * (parents.len() / ci.max(1)))?;
-    check("parent features", parents.len(), map.n_in() / 8 * ci)?;
-    for i in map.table_mut() {
-        if *i != NONE {
-            *i >>= 3;
-        }
-    }
-    let mut y = vec![0.0f32; map.n_out() * co];
-    table_conv(parents, ci, map.table(), map.volume(), &weights.w, co, weights.bias.as_deref(), relu, &mut y);
     Ok(y)
 }
 

@@ -238,11 +238,6 @@ impl KernelMap {
         self.build_seconds
     }
 
-    /// The table, to rewrite its input rows (the map is no longer the one its sets describe).
-    pub(crate) fn table_mut(&mut self) -> &mut [u32] {
-        &mut self.table
-    }
-
     /// Bytes of its tables (the map's memory).
     pub fn heap_bytes(&self) -> usize {
         4 * (self.table.capacity() + self.transpose.as_ref().map_or(0, Vec::capacity))

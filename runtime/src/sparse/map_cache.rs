@@ -98,19 +98,6 @@ impl KernelMapCache {
         self.maps.lock().unwrap_or_else(|e| e.into_inner()).1
     }
 
-    /// The submanifold map of `set`, built for one use and not cached (its build and its bytes
-    /// are counted as if it were held until the caller drops it right after the use).
-    pub fn submanifold_once(&self, set: &CoordSet, kernel: u32) -> Option<KernelMap> {
-        let map = KernelMap::submanifold(set, kernel)?;
-        let mut guard = self.maps.lock().unwrap_or_else(|e| e.into_inner());
-        let stats = &mut guard.1;
-        stats.builds += 1;
-        stats.build_seconds += map.build_seconds();
-        stats.built_bytes += map.heap_bytes();
-        stats.peak_bytes = stats.peak_bytes.max(stats.bytes + map.heap_bytes());
-        Some(map)
-    }
-
     /// Drops the submanifold map of `set`, if cached (e.g. after its last use).
     pub fn forget_submanifold(&self, set: &CoordSet, kernel: u32) {
         self.forget(MapKey { input: set.id(), output: set.id(), kind: MapKind::Submanifold { kernel } });

@@ -9,6 +9,7 @@
 //! convolution weight `w[co][ci][kx][ky][kz]` is our `W[k][ci][co]`.
 
 mod batch_norm;
+mod children_conv;
 mod conv;
 mod coord;
 mod coord_set;
@@ -20,10 +21,8 @@ mod row_kernel;
 mod rows;
 
 pub use batch_norm::BatchNorm;
-pub use conv::{
-    ConvGrads, ConvWeights, SparseConvError, conv_backward, conv_forward, conv_forward_from_parents, conv_input_grad,
-    conv_weight_grad,
-};
+pub use children_conv::conv_forward_of_children;
+pub use conv::{ConvGrads, ConvWeights, SparseConvError, conv_backward, conv_forward, conv_input_grad, conv_weight_grad};
 pub use coord::{BATCH_BITS, COORD_MAX, COORD_MIN, Coord, CoordError, MAX_BATCH, sort_for_locality};
 pub use coord_set::CoordSet;
 pub use dense_grid::{DenseGrid, DenseGridError};

@@ -86,6 +86,67 @@ pub(super) fn chunk(
     out: &mut [f32],
     scratch: &mut Scratch,
 ) {
+    let n = out.len() / c_out;
+    let table = &table[o0 * vol..][..n * vol];
+    offsets_into(x, vol, packed, c_out, relu, out, scratch, |k, rows| {
+        // Branch-free: every row is written, and the count advances only for rows with an input.
+        rows.resize(n, (0, 0));
+        let mut m = 0;
+        for (r, t) in table.chunks_exact(vol).enumerate() {
+            let i = t[k];
+            rows[m] = (r as u32, i);
+            m += usize::from(i != NONE);
+        }
+        rows.truncate(m);
+    });
+}
+
+/// One chunk of the children of parents `p0 .. p0 + out.len() / (8·c_out)` (children rows
+/// `8p + s`, as [`super::CoordSet::children`] orders them): `out[8p + s] = act(b + Σ_j
+/// x[pmap[p·27 + parent_offset[s][j]]] · W̃_{8s + j})`, where `W̃` holds 64 folded offsets (see
+/// `children_conv`) and `pmap` is the parents' submanifold 3³ map.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn children_chunk(
+    x: &[f32],
+    pmap: &[u32],
+    parent_offset: &[[usize; 8]; 8],
+    packed: &PackedWeights,
+    c_out: usize,
+    p0: usize,
+    relu: bool,
+    out: &mut [f32],
+    scratch: &mut Scratch,
+) {
+    let np = out.len() / (8 * c_out);
+    let pmap = &pmap[p0 * 27..][..np * 27];
+    offsets_into(x, 64, packed, c_out, relu, out, scratch, |v, rows| {
+        let (s, k) = (v / 8, parent_offset[v / 8][v % 8]);
+        rows.resize(np, (0, 0));
+        let mut m = 0;
+        for (p, t) in pmap.chunks_exact(27).enumerate() {
+            let i = t[k];
+            rows[m] = ((8 * p + s) as u32, i);
+            m += usize::from(i != NONE);
+        }
+        rows.truncate(m);
+    });
+}
+
+/// The kernel's core for one chunk of `out.len() / c_out` output rows: for each of `vol`
+/// offsets, `fill(k, rows)` lists the `(output row in the chunk, input row)` pairs that read an
+/// input at `k` (each output row at most once per offset), and those rows accumulate
+/// `x[input] · W_k`, offsets in order; then bias-initialised sums are written out, ReLU'd if asked.
+#[allow(clippy::too_many_arguments)]
+fn offsets_into(
+    x: &[f32],
+    vol: usize,
+    packed: &PackedWeights,
+    c_out: usize,
+    relu: bool,
+    out: &mut [f32],
+    scratch: &mut Scratch,
+    mut fill: impl FnMut(usize, &mut Vec<(u32, u32)>),
+) {
     let (p, c_in) = (packed.width(), packed.c_in);
     let n = out.len() / c_out;
     let n_in = x.len() / c_in;
@@ -94,13 +155,11 @@ pub(super) fn chunk(
         scratch.acc.extend_from_slice(&packed.bias);
     }
     for k in 0..vol {
-        scratch.rows.clear();
-        for r in 0..n {
-            let i = table[(o0 + r) * vol + k];
-            // Out-of-range rows cannot come from a KernelMap; skipping them keeps the raw reads below in bounds.
-            if i != NONE && (i as usize) < n_in {
-                scratch.rows.push((r as u32, i));
-            }
+        fill(k, &mut scratch.rows);
+        // Out-of-range rows cannot come from a KernelMap; dropping them keeps the raw reads below
+        // in bounds whatever `fill` listed.
+        if scratch.rows.iter().any(|&(r, i)| (i as usize) >= n_in || (r as usize) >= n) {
+            scratch.rows.retain(|&(r, i)| (i as usize) < n_in && (r as usize) < n);
         }
         if scratch.rows.is_empty() {
             continue;
@@ -108,7 +167,8 @@ pub(super) fn chunk(
         let wk = &packed.w[k * c_in * p..][..c_in * p];
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `PackedWeights::new` checked AVX2 + FMA; every row index is < n_in (inputs) or
-        // < n (accumulators), `wk` holds c_in·P weights, and the rows of one offset are distinct.
+        // < n (accumulators) (filtered above), `wk` holds c_in·P weights, and the rows of one
+        // offset are distinct (`fill`'s contract; a repeated row would only sum twice, in order).
         unsafe {
             // Wide rows in panels of at most 3 registers (24 channels), so that the
             // accumulators of R rows stay in the 16 AVX registers.
