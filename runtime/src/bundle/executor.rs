@@ -4,12 +4,18 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 use super::program::{Program, RegId, Step};
 use super::{Bundle, ConvKind, FREE_SPACE_CHANNELS, FreeSpaceGrid, PlanOp, SceneInput};
 use crate::sparse::{
     CacheStats, Coord, CoordError, CoordSet, KernelMapCache, RowMap, concat_skip, conv_forward, conv_forward_of_children,
     gather_rows,
 };
+
+/// Rows per parallel work item of the row-wise steps (affine, add, concat, prune); every row is
+/// computed alone, so the results are the same at any thread count.
+const ROWS_PER_TASK: usize = 4096;
 
 /// The rows to keep: `logit > threshold`, at most `max` (highest logits first, ties by row; 0 =
 /// no limit), returned in row order. The one pruning rule of training (threshold 0, SG-NN's
@@ -279,14 +285,16 @@ impl Bundle {
                 }
                 Step::Affine { input: r, out: o, scale, shift, relu } => {
                     let (set, c, mut x) = take(regs, *r, false)?;
-                    for row in x.chunks_exact_mut(c.max(1)) {
-                        for ((v, a), b) in row.iter_mut().zip(scale).zip(shift) {
-                            *v = *v * a + b;
-                            if *relu {
-                                *v = v.max(0.0);
+                    x.par_chunks_mut(ROWS_PER_TASK * c.max(1)).for_each(|rows| {
+                        for row in rows.chunks_exact_mut(c.max(1)) {
+                            for ((v, a), b) in row.iter_mut().zip(scale).zip(shift) {
+                                *v = *v * a + b;
+                                if *relu {
+                                    *v = v.max(0.0);
+                                }
                             }
                         }
-                    }
+                    });
                     (*o, Reg::Sparse { set, c, data: x })
                 }
                 Step::Add { a, b, out: o } => {
@@ -295,7 +303,9 @@ impl Bundle {
                     if x.len() != y.len() {
                         return Err(err(format!("adding {} values to {}", y.len(), x.len())));
                     }
-                    x.iter_mut().zip(y).for_each(|(p, q)| *p += q);
+                    x.par_chunks_mut(ROWS_PER_TASK * c.max(1))
+                        .zip(y.par_chunks(ROWS_PER_TASK * c.max(1)))
+                        .for_each(|(x, y)| x.iter_mut().zip(y).for_each(|(p, q)| *p += q));
                     (*o, Reg::Sparse { set, c, data: x })
                 }
                 Step::Concat { inputs, out: o } => {
@@ -303,12 +313,20 @@ impl Bundle {
                         inputs.iter().map(|&r| sparse_register(p, i, regs, r)).collect::<Result<_, _>>()?;
                     let set = parts[0].0.clone();
                     let c: usize = parts.iter().map(|p| p.1).sum();
-                    let mut data = Vec::with_capacity(set.len() * c);
-                    for r in 0..set.len() {
-                        for (_, pc, d) in &parts {
-                            data.extend_from_slice(&d[r * pc..(r + 1) * pc]);
-                        }
+                    if let Some((_, pc, d)) = parts.iter().find(|(_, pc, d)| d.len() != set.len() * pc) {
+                        return Err(err(format!("concatenating {} values of {pc} channels on {} sites", d.len(), set.len())));
                     }
+                    let mut data = vec![0.0f32; set.len() * c];
+                    data.par_chunks_mut(ROWS_PER_TASK * c.max(1)).enumerate().for_each(|(t, rows)| {
+                        for (i, row) in rows.chunks_exact_mut(c.max(1)).enumerate() {
+                            let r = t * ROWS_PER_TASK + i;
+                            let mut at = 0;
+                            for (_, pc, d) in &parts {
+                                row[at..at + pc].copy_from_slice(&d[r * pc..(r + 1) * pc]);
+                                at += pc;
+                            }
+                        }
+                    });
                     (*o, Reg::Sparse { set, c, data })
                 }
                 Step::Unpool { input: r, like, out: o } => {
@@ -431,10 +449,12 @@ impl Bundle {
                         let (coords, s) = (set.coords(), set.stride());
                         kept.retain(|&row| allowed(coords[row as usize], s));
                     }
-                    let mut data = Vec::with_capacity(kept.len() * c);
-                    for &row in &kept {
-                        data.extend_from_slice(&x[row as usize * c..(row as usize + 1) * c]);
-                    }
+                    let mut data = vec![0.0f32; kept.len() * c];
+                    data.par_chunks_mut(ROWS_PER_TASK * c.max(1)).zip(kept.par_chunks(ROWS_PER_TASK)).for_each(|(out, rows)| {
+                        for (dst, &row) in out.chunks_exact_mut(c.max(1)).zip(rows) {
+                            dst.copy_from_slice(&x[row as usize * c..(row as usize + 1) * c]);
+                        }
+                    });
                     let set = Arc::new(set.select(&kept));
                     let empty = set.is_empty();
                     regs[*o] = Some(Reg::Sparse { set, c, data });

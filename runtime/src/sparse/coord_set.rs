@@ -122,18 +122,29 @@ impl CoordSet {
 
     /// The finer set of SG-NN's generative upsampling: the 8 children of every site, child `o`
     /// of row `r` at row `8r + o` (see [`Coord::child`]). Fails if a child leaves the range.
+    /// Children of distinct sites are distinct, so no index is needed to check them; it is built
+    /// on the first lookup, if any (the convolution after an expansion reads the parents' map).
     pub fn children(&self) -> Result<CoordSet, CoordError> {
         let coords: Vec<Coord> = self.coords.iter().flat_map(|&c| (0..8).map(move |o| c.child(o))).collect();
-        let mut set = CoordSet::new(coords, (self.stride / 2).max(1))?;
-        set.stride = (self.stride / 2).max(1);
-        Ok(set)
+        if coords.len() > u32::MAX as usize - 1 {
+            return Err(CoordError::TooMany(coords.len()));
+        }
+        for c in &coords {
+            c.key()?;
+        }
+        Ok(CoordSet {
+            coords,
+            index: OnceLock::new(),
+            stride: (self.stride / 2).max(1),
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
+        })
     }
 
-    /// The subset at `rows` (in that order), e.g. the sites kept by pruning.
+    /// The subset at `rows` (in that order), e.g. the sites kept by pruning. Its index is built
+    /// on the first lookup, if any.
     pub fn select(&self, rows: &[u32]) -> CoordSet {
         let coords: Vec<Coord> = rows.iter().map(|&r| self.coords[r as usize]).collect();
-        let index: FxHashMap<u64, u32> = coords.iter().enumerate().map(|(i, c)| (c.key_unchecked(), i as u32)).collect();
-        CoordSet { coords, index: OnceLock::from(index), stride: self.stride, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) }
+        CoordSet { coords, index: OnceLock::new(), stride: self.stride, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) }
     }
 
     /// The rows whose `mask` entry is true, for [`CoordSet::select`].

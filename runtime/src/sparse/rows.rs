@@ -1,7 +1,13 @@
 //! Row maps between coordinate sets: unpooling (child ← parent), child expansion, and
 //! coordinate-matched skip joins; gathers and their adjoint scatter-adds.
 
+use rayon::prelude::*;
+
 use super::{CoordSet, NONE};
+
+/// Rows per parallel work item of the gathers and lookups (each row is independent, so the
+/// results are the same at any thread count).
+const ROWS_PER_TASK: usize = 4096;
 
 /// For every destination row, the source row it reads (or [`NONE`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -14,7 +20,12 @@ impl RowMap {
     /// Unpooling: every site of `fine` reads its parent `floor(c / 2)` in `coarse`. `None` if a
     /// parent is missing.
     pub fn parents(fine: &CoordSet, coarse: &CoordSet) -> Option<RowMap> {
-        let src = fine.coords().iter().map(|c| coarse.find_key(c.parent().key_unchecked())).collect::<Option<Vec<u32>>>()?;
+        let src = fine
+            .coords()
+            .par_iter()
+            .with_min_len(ROWS_PER_TASK)
+            .map(|c| coarse.find_key(c.parent().key_unchecked()))
+            .collect::<Option<Vec<u32>>>()?;
         Some(RowMap { src, n_src: coarse.len() })
     }
 
@@ -25,7 +36,12 @@ impl RowMap {
 
     /// Skip join: every site of `dst` reads the same site of `src`, if present.
     pub fn matching(dst: &CoordSet, src: &CoordSet) -> RowMap {
-        let rows = dst.coords().iter().map(|c| src.find_key(c.key_unchecked()).unwrap_or(NONE)).collect();
+        let rows = dst
+            .coords()
+            .par_iter()
+            .with_min_len(ROWS_PER_TASK)
+            .map(|c| src.find_key(c.key_unchecked()).unwrap_or(NONE))
+            .collect();
         RowMap { src: rows, n_src: src.len() }
     }
 
@@ -60,11 +76,13 @@ pub fn gather_rows(x: &[f32], c: usize, map: &RowMap) -> Vec<f32> {
     if c == 0 {
         return out;
     }
-    for (dst, &s) in out.chunks_exact_mut(c).zip(&map.src) {
-        if s != NONE {
-            dst.copy_from_slice(&x[s as usize * c..][..c]);
+    out.par_chunks_mut(ROWS_PER_TASK * c).zip(map.src.par_chunks(ROWS_PER_TASK)).for_each(|(out, src)| {
+        for (dst, &s) in out.chunks_exact_mut(c).zip(src) {
+            if s != NONE {
+                dst.copy_from_slice(&x[s as usize * c..][..c]);
+            }
         }
-    }
+    });
     out
 }
 
@@ -93,13 +111,19 @@ pub fn scatter_add_rows(dy: &[f32], c: usize, map: &RowMap) -> Vec<f32> {
 pub fn concat_skip(dst: &[f32], c_dst: usize, src: &[f32], c_src: usize, map: &RowMap) -> Vec<f32> {
     let c = c_dst + c_src;
     let mut out = vec![0.0; map.len() * c];
-    for (r, row) in out.chunks_exact_mut(c.max(1)).enumerate().take(map.len()) {
-        row[..c_dst].copy_from_slice(&dst[r * c_dst..][..c_dst]);
-        let s = map.src[r];
-        if s != NONE {
-            row[c_dst..].copy_from_slice(&src[s as usize * c_src..][..c_src]);
-        }
+    if c == 0 {
+        return out;
     }
+    out.par_chunks_mut(ROWS_PER_TASK * c).enumerate().for_each(|(t, out)| {
+        for (i, row) in out.chunks_exact_mut(c).enumerate() {
+            let r = t * ROWS_PER_TASK + i;
+            row[..c_dst].copy_from_slice(&dst[r * c_dst..][..c_dst]);
+            let s = map.src[r];
+            if s != NONE {
+                row[c_dst..].copy_from_slice(&src[s as usize * c_src..][..c_src]);
+            }
+        }
+    });
     out
 }
 
