@@ -141,7 +141,7 @@ fn the_shipped_model_completes_the_demo_room() {
     // What `complete` writes by default (the default rule, then the scan's own values where it
     // observed): the floor hole stays filled, and nothing lies outside the room.
     let rule = CompletionRule::parse(DEFAULT_RULE).expect("rule").expect("a rule");
-    let (kept_volume, stats) = rule.apply_to(&done, &input, &bundle.budget).expect("rule");
+    let (kept_volume, stats) = rule.apply_to(&done, &input, &bundle.budget, None).expect("rule");
     let mut written = input.clone();
     blend_completion(&mut written, &kept_volume, &input).expect("blend");
     let (out_raw, out_kept) = (outside_share(&done.volume), outside_share(&written));

@@ -47,7 +47,7 @@ pub(super) struct Merged {
 
 /// Completes `input` with the refinement levels chunk by chunk (see the module docs).
 pub fn complete_volume_chunked(bundle: &Bundle, input: &TsdfVolume, chunk: usize) -> Result<Completion, CompleteError> {
-    super::completion::complete_anchored(bundle, input, Some(chunk), None, None)
+    super::completion::complete_anchored(bundle, input, Some(chunk), None, None).map(|(done, _)| done)
 }
 
 /// The chunks tiling a grid of `dims` voxels with cores of `core` voxels: each core's lowest

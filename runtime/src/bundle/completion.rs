@@ -177,31 +177,34 @@ pub const RULE_STAGE: &str = "rule";
 /// Completes `input` (fused at the bundle's voxel size and truncation) on one grid over its
 /// whole extent ([`super::complete_parts`] completes parts far apart on grids of their own).
 pub fn complete_volume(bundle: &Bundle, input: &TsdfVolume) -> Result<Completion, CompleteError> {
-    complete_anchored(bundle, input, None, None, None)
+    complete_anchored(bundle, input, None, None, None).map(|(done, _)| done)
 }
 
 /// [`complete_volume`] (or, with `chunk`, [`super::complete_volume_chunked`]) with the grid's
-/// origin anchored.
+/// origin anchored; with a pruning rule, the network skips what the rule cannot keep, and the
+/// rule's sweeps over the network's grid are returned for its application afterwards.
 pub(super) fn complete_anchored(
     bundle: &Bundle,
     input: &TsdfVolume,
     chunk: Option<usize>,
     anchor: Option<[i32; 3]>,
     prune: Option<&super::CompletionRule>,
-) -> Result<Completion, CompleteError> {
+) -> Result<(Completion, Option<super::RuleRegion>), CompleteError> {
     let m = &bundle.manifest;
     let tau = m.truncation_voxels;
     let mut scene = bundle.scene_input_anchored(input, anchor)?;
-    let mut rule_seconds = None;
+    let (mut rule_seconds, mut region) = (None, None);
     if let Some(r) = prune.filter(|r| r.prunes()) {
         let t = std::time::Instant::now();
-        let region = r.region(input, scene.origin, scene.dims, &bundle.budget)?;
-        scene.keep = Some(std::sync::Arc::new(super::KeepMask::new(&region, scene.dims, bundle.dense_stride() as u32)));
+        if let Some(swept) = r.swept(input, scene.origin, scene.dims, &bundle.budget)? {
+            scene.keep = Some(std::sync::Arc::new(super::KeepMask::new(&swept.kept(), scene.dims, bundle.dense_stride() as u32)));
+            region = Some(swept);
+        }
         rule_seconds = Some(t.elapsed().as_secs_f64());
     }
     let (lo, dims) = (scene.origin, scene.dims);
     let input_sites = scene.sites.len();
-    // The rule's region (the first half of its time; `apply` adds the second) as a stage.
+    // The rule's sweeps (the most of its time; `apply` adds its test of the predicted voxels) as a stage.
     let with_rule = |mut result: PlanResult| {
         result.add_stages(rule_seconds.map(|s| (RULE_STAGE.to_string(), s)));
         result
@@ -209,14 +212,14 @@ pub(super) fn complete_anchored(
     let Some(c) = chunk else {
         let result = with_rule(bundle.execute(scene)?);
         let volume = predicted_volume(input, tau, m.occupancy_logit_threshold, lo, &result)?;
-        return Ok(Completion { volume, origin: lo, dims, input_sites, result, streamed: None });
+        return Ok((Completion { volume, origin: lo, dims, input_sites, result, streamed: None }, region));
     };
     // Chunked: the finest stages go straight into the volume (memory of a chunk, not the scene).
     let mut sink = TailSink::new(*input.grid(), tau, m.occupancy_logit_threshold, lo);
     let result = with_rule(bundle.execute_chunked_streamed(scene, c, &mut sink)?);
     // A hierarchy that ended before the chunked stages streamed nothing.
     let streamed = (sink.tail.counts.level != 0).then_some(sink.tail);
-    Ok(Completion { volume: sink.volume, origin: lo, dims, input_sites, result, streamed })
+    Ok((Completion { volume: sink.volume, origin: lo, dims, input_sites, result, streamed }, region))
 }
 
 /// The predicted TSDF as a volume on `input`'s grid: the final distances (or, without a surface

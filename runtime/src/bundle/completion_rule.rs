@@ -31,8 +31,10 @@
 //! the raw network.
 //!
 //! # Grid
-//! Voxel indices are the input's (`index · voxel_size` metres); lines run inside the bounding
-//! box of the predicted voxels, and a line that leaves the box ends without an observation.
+//! Voxel indices are the input's (`index · voxel_size` metres); lines run inside a box (the
+//! network's grid for a rule that pruned the network, [`CompletionRule::swept`], else the
+//! bounding box of the predicted voxels), and a line that leaves the box ends without an
+//! observation.
 
 use crate::fusion::{BLOCK_SIZE, BLOCK_VOXELS, KnownState, TsdfVolume, VoxelValue, voxel_of};
 
@@ -234,9 +236,8 @@ impl CompletionRule {
     /// The region this rule keeps over the box of `dims` voxels from `lo` (x fastest): every
     /// voxel the input holds a value for, and every unobserved voxel that passes the geometric
     /// tests of some term, with lines ending at the box's faces. [`CompletionRule::apply`] keeps
-    /// a subset of it (its box, the predicted voxels' bounds, lies inside the network's grid;
-    /// `conf` tests only remove), so the network may skip everything outside it (see
-    /// [`super::KeepMask`]). A rule that does not [prune](CompletionRule::prunes) keeps the
+    /// a subset of it (`conf` tests only remove), so the network may skip everything outside it
+    /// (see [`super::KeepMask`]). A rule that does not [prune](CompletionRule::prunes) keeps the
     /// whole box.
     pub fn region(
         &self,
@@ -245,49 +246,79 @@ impl CompletionRule {
         dims: [usize; 3],
         budget: &crate::MemoryBudget,
     ) -> Result<Vec<bool>, CompletionRuleError> {
+        Ok(match self.swept(input, lo, dims, budget)? {
+            Some(region) => region.kept(),
+            None => vec![true; dims.iter().product()],
+        })
+    }
+
+    /// The geometric tests of every term swept over the box of `dims` voxels from `lo`, once:
+    /// [`RuleRegion::kept`] is [`CompletionRule::region`], and [`CompletionRule::apply_with`]
+    /// given it tests the predicted voxels inside the box without sweeping again. `None` for a
+    /// rule that does not [prune](CompletionRule::prunes).
+    pub fn swept(
+        &self,
+        input: &TsdfVolume,
+        lo: [i32; 3],
+        dims: [usize; 3],
+        budget: &crate::MemoryBudget,
+    ) -> Result<Option<RuleRegion>, CompletionRuleError> {
         let tests = self.term_tests(input.grid().voxel_size)?;
         let grid = BoxGrid { lo, dims };
         grid.check_budget(budget, tests.len())?;
         if !self.prunes() {
-            return Ok(vec![true; grid.len()]);
+            return Ok(None);
         }
         let states = grid.states(input);
         let per_term = passes(&tests, &states, &grid);
-        Ok((0..grid.len()).map(|i| states[i] != UNOBSERVED || per_term.iter().any(|t| t[i])).collect())
+        Ok(Some(RuleRegion { tests, grid, per_term: per_term.iter().map(|t| Bits::of(t)).collect() }))
     }
 
     /// `prediction` with every voxel removed that the input did not observe and the rule does
-    /// not keep, and what was removed. A rule with a `conf` test needs
-    /// [`CompletionRule::apply_to`] or [`CompletionRule::apply_with`].
+    /// not keep, and what was removed; lines end at the faces of the predicted voxels' bounding
+    /// box. A rule with a `conf` test needs [`CompletionRule::apply_to`] or
+    /// [`CompletionRule::apply_with`].
     pub fn apply(
         &self,
         prediction: &TsdfVolume,
         input: &TsdfVolume,
         budget: &crate::MemoryBudget,
     ) -> Result<(TsdfVolume, RuleStats), CompletionRuleError> {
-        self.apply_with(prediction, input, budget, None)
+        self.apply_with(prediction, input, budget, None, None)
     }
 
     /// [`CompletionRule::apply_with`] on a network's completion `done` of `input`, with the
-    /// occupancy probabilities of its finest level for the `conf` tests.
+    /// occupancy probabilities of its finest level for the `conf` tests and, if given, the
+    /// rule's sweeps over the network's grid (`region`, from [`CompletionRule::swept`]).
     pub fn apply_to(
         &self,
         done: &super::Completion,
         input: &TsdfVolume,
         budget: &crate::MemoryBudget,
+        region: Option<&RuleRegion>,
     ) -> Result<(TsdfVolume, RuleStats), CompletionRuleError> {
         let prob = super::completion::occupancy_probabilities(done);
-        self.apply_with(&done.volume, input, budget, self.uses_conf().then_some(&prob as &dyn Fn([i32; 3]) -> Option<f32>))
+        self.apply_with(
+            &done.volume,
+            input,
+            budget,
+            self.uses_conf().then_some(&prob as &dyn Fn([i32; 3]) -> Option<f32>),
+            region,
+        )
     }
 
     /// [`CompletionRule::apply`] with the network's occupancy probability per voxel for the
-    /// `conf` tests (`None` from it: probability 0, as for a voxel the finest level never had).
+    /// `conf` tests (`None` from it: probability 0, as for a voxel the finest level never had),
+    /// and this rule's sweeps over a box of the same input (`region`, [`CompletionRule::swept`]): if its box holds
+    /// every predicted voxel, the geometric tests are read from it (lines end at its faces),
+    /// else they are swept over the predicted voxels' bounding box.
     pub fn apply_with(
         &self,
         prediction: &TsdfVolume,
         input: &TsdfVolume,
         budget: &crate::MemoryBudget,
         probability: Option<&dyn Fn([i32; 3]) -> Option<f32>>,
+        region: Option<&RuleRegion>,
     ) -> Result<(TsdfVolume, RuleStats), CompletionRuleError> {
         let (vp, vi) = (prediction.grid().voxel_size, input.grid().voxel_size);
         if (vp - vi).abs() > 1e-6 * vp.max(vi) {
@@ -314,15 +345,22 @@ impl CompletionRule {
         if stats.unobserved_predicted == 0 {
             return Ok((prediction.clone(), stats));
         }
-        let grid = BoxGrid::around(predicted().map(|p| p.0));
-        grid.check_budget(budget, tests.len())?;
-        let states = grid.states(input);
-        let per_term = passes(&tests, &states, &grid);
+        let around = BoxGrid::around(predicted().map(|p| p.0));
+        let swept;
+        let (grid, per_term) = match region.filter(|r| r.grid.contains(&around) && r.tests == tests) {
+            Some(r) => (&r.grid, &r.per_term),
+            None => {
+                around.check_budget(budget, tests.len())?;
+                let states = around.states(input);
+                swept = passes(&tests, &states, &around).iter().map(|t| Bits::of(t)).collect::<Vec<_>>();
+                (&around, &swept)
+            }
+        };
         // Whether the rule keeps an unobserved predicted voxel (observed ones always are).
         let keeps = |v: [i32; 3]| {
             let i = grid.index(v);
             let likely = |conf: Option<f32>| conf.is_none_or(|c| probability(v).is_some_and(|q| q >= c));
-            self.terms.iter().zip(&per_term).any(|(t, pass)| pass[i] && likely(t.conf))
+            self.terms.iter().zip(per_term).any(|(t, pass)| pass.get(i) && likely(t.conf))
         };
         // A kept completion voxel's surface must stay closed: a removed voxel next to a kept
         // completion voxel of the other sign (a zero crossing between them) is kept too, so the
@@ -585,7 +623,39 @@ fn reachable<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<boo
     })
 }
 
+/// A rule's geometric tests swept over a box of voxels, per term ([`CompletionRule::swept`]).
+#[derive(Debug)]
+pub struct RuleRegion {
+    /// The rule's tests at the input's voxel size, per term (a region is only reused by the same).
+    tests: Vec<Vec<(RuleKind, f32)>>,
+    grid: BoxGrid,
+    per_term: Vec<Bits>,
+}
+
+impl RuleRegion {
+    /// Per voxel of the box (x fastest): observed by the input, or passing the geometric tests
+    /// of some term (every term's flags start as the observed voxels).
+    pub fn kept(&self) -> Vec<bool> {
+        (0..self.grid.len()).map(|i| self.per_term.iter().any(|t| t.get(i))).collect()
+    }
+}
+
+/// A flag per voxel, packed (a region held while the network runs takes 1 bit per voxel per term).
+#[derive(Debug)]
+struct Bits(Vec<u64>);
+
+impl Bits {
+    fn of(flags: &[bool]) -> Bits {
+        Bits(flags.chunks(64).map(|c| c.iter().enumerate().fold(0u64, |w, (b, &f)| w | (u64::from(f) << b))).collect())
+    }
+
+    fn get(&self, i: usize) -> bool {
+        self.0.get(i / 64).is_some_and(|w| (w >> (i % 64)) & 1 == 1)
+    }
+}
+
 /// A dense box of voxels, x fastest.
+#[derive(Debug)]
 struct BoxGrid {
     lo: [i32; 3],
     dims: [usize; 3],
@@ -606,6 +676,14 @@ impl BoxGrid {
 
     fn len(&self) -> usize {
         self.dims.iter().product()
+    }
+
+    /// True if `other` lies inside this box.
+    fn contains(&self, other: &BoxGrid) -> bool {
+        (0..3).all(|k| {
+            let (a, b) = (i64::from(self.lo[k]), i64::from(other.lo[k]));
+            b >= a && b + other.dims[k] as i64 <= a + self.dims[k] as i64
+        })
     }
 
     /// The sweeps' memory over this box, checked against `budget` before it is taken.
@@ -791,14 +869,42 @@ mod tests {
             // Bridged, or reachable and likely.
             let mixed = CompletionRule { terms: vec![g.terms[0], RuleTerm { conf: Some(0.5), ..r.terms[0] }] };
             let rules = [g, r, both, either, CompletionRule { terms: vec![conf] }, gap_or_conf, gap_and_conf, mixed];
+            // The predicted voxels' box, and one 2 voxels wider on every side.
+            let box_of = |pad: i32| {
+                let (lo, hi) = pred.observed_voxels().iter().fold(([i32::MAX; 3], [i32::MIN; 3]), |(lo, hi), v| {
+                    ([0, 1, 2].map(|k| lo[k].min(v[k])), [0, 1, 2].map(|k| hi[k].max(v[k])))
+                });
+                ([0, 1, 2].map(|k| lo[k] - pad), [0, 1, 2].map(|k| (hi[k] - lo[k] + 1 + 2 * pad) as usize))
+            };
+            let ((lo, dims), (wide_lo, wide_dims)) = (box_of(0), box_of(2));
+            let p = |v: [i32; 3]| prob.get(&v).copied();
+            let mut other: Option<RuleRegion> = None;
             for (k, rule) in rules.into_iter().enumerate() {
-                let (kept, stats) =
-                    rule.apply_with(&pred, &input, &Default::default(), Some(&|v| prob.get(&v).copied())).unwrap();
+                let (kept, stats) = rule.apply_with(&pred, &input, &Default::default(), Some(&p), None).unwrap();
                 let want = reference_with(&rule, &pred, &input, &prob);
                 assert_eq!(kept.observed_voxels(), want, "case {case} {rule}");
                 assert_eq!(stats.removed, pred.observed_voxels().len() - want.len());
                 removed[k] += stats.removed;
                 kept_unobserved[k] += stats.unobserved_predicted - stats.removed;
+                // Its sweeps over the same box, done before, give the same; another rule's are
+                // not used; over a wider box, lines end later: a superset within the region.
+                if let Some(same) = rule.swept(&input, lo, dims, &Default::default()).unwrap() {
+                    let (again, _) = rule.apply_with(&pred, &input, &Default::default(), Some(&p), Some(&same)).unwrap();
+                    assert_eq!(again.observed_voxels(), want, "case {case} {rule}: swept before");
+                    if let Some(o) = &other {
+                        let (again, _) = rule.apply_with(&pred, &input, &Default::default(), Some(&p), Some(o)).unwrap();
+                        assert_eq!(again.observed_voxels(), want, "case {case} {rule}: another rule's sweeps");
+                    }
+                    let wide = rule.swept(&input, wide_lo, wide_dims, &Default::default()).unwrap().expect("prunes");
+                    let region = wide.kept();
+                    let (wider, _) = rule.apply_with(&pred, &input, &Default::default(), Some(&p), Some(&wide)).unwrap();
+                    let wider: std::collections::HashSet<[i32; 3]> = wider.observed_voxels().into_iter().collect();
+                    let narrow: std::collections::HashSet<[i32; 3]> = want.iter().copied().collect();
+                    let at = |v: &[i32; 3]| region[wide.grid.index(*v)];
+                    assert!(narrow.is_subset(&wider), "case {case} {rule}: a wider box keeps more");
+                    assert!(wider.iter().all(|v| narrow.contains(v) || at(v)), "case {case} {rule}: within its region");
+                    other = Some(same);
+                }
             }
             // Limits of 255 steps and more sweep with `u16` run lengths instead of `u8`.
             let long = CompletionRule {
@@ -824,7 +930,7 @@ mod tests {
         assert!(CompletionRule::parse("gap:4|reach:1").unwrap().unwrap().prunes());
         // Everything the network is sure of survives `|`, even past the wall.
         let sure: rustc_hash::FxHashMap<[i32; 3], f32> = pred.observed_voxels().into_iter().map(|v| (v, 0.95)).collect();
-        let (_, stats) = either.apply_with(&pred, &input, &Default::default(), Some(&|v| sure.get(&v).copied())).unwrap();
+        let (_, stats) = either.apply_with(&pred, &input, &Default::default(), Some(&|v| sure.get(&v).copied()), None).unwrap();
         assert!(stats.unobserved_predicted > 0 && stats.removed == 0, "{stats:?}");
         let region = either.region(&input, [0; 3], [8; 3], &Default::default()).unwrap();
         assert!(region.iter().all(|&k| k));

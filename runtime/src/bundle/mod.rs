@@ -30,7 +30,7 @@ pub use completion::{
 };
 pub use completion_rule::{
     CompletionRule, CompletionRuleError, DEFAULT_RULE, LINE_DIRECTIONS, MAX_RULE_VOXELS, RULE_BYTES_PER_THREAD_VOXEL,
-    RULE_BYTES_PER_VOXEL, RuleKind, RuleStats,
+    RULE_BYTES_PER_VOXEL, RuleKind, RuleRegion, RuleStats,
 };
 pub use dense_stage::DenseStage;
 pub use executor::{ExecuteError, LevelResult, PlanResult, keep_rows};

@@ -151,11 +151,11 @@ pub fn complete_parts(
 ) -> Result<PartsCompletion, PartsError> {
     let multiple = bundle.size_multiple();
     let run = |part: &TsdfVolume, anchor: Option<[i32; 3]>| -> Result<(Completion, Option<RuleStats>), PartsError> {
-        let mut done = complete_anchored(bundle, part, chunk, anchor, rule)?;
+        let (mut done, region) = complete_anchored(bundle, part, chunk, anchor, rule)?;
         let stats = match rule {
             Some(r) => {
                 let t = std::time::Instant::now();
-                let (kept, stats) = r.apply_to(&done, part, &bundle.budget)?;
+                let (kept, stats) = r.apply_to(&done, part, &bundle.budget, region.as_ref())?;
                 done.volume = kept;
                 done.result.add_stages([(super::RULE_STAGE.to_string(), t.elapsed().as_secs_f64())]);
                 Some(stats)
