@@ -88,17 +88,22 @@ pub(super) fn chunk(
 ) {
     let n = out.len() / c_out;
     let table = &table[o0 * vol..][..n * vol];
-    offsets_into(x, vol, packed, c_out, relu, out, scratch, |k, rows| {
-        // Branch-free: every row is written, and the count advances only for rows with an input.
+    let n_in = x.len() / packed.c_in.max(1);
+    let fill = |k: usize, rows: &mut Vec<(u32, u32)>| {
+        // Branch-free: every row is written, and the count advances only for rows with an input
+        // in range ([`NONE`] is not: no set has that many rows).
         rows.resize(n, (0, 0));
         let mut m = 0;
         for (r, t) in table.chunks_exact(vol).enumerate() {
             let i = t[k];
             rows[m] = (r as u32, i);
-            m += usize::from(i != NONE);
+            m += usize::from((i as usize) < n_in);
         }
         rows.truncate(m);
-    });
+    };
+    // SAFETY: `fill` lists output rows r < n (one per table row of the chunk, each once per
+    // offset) and input rows < n_in only.
+    unsafe { offsets_into(x, vol, packed, c_out, relu, out, scratch, fill) };
 }
 
 /// One chunk of the children of parents `p0 .. p0 + out.len() / (8·c_out)` (children rows
@@ -119,25 +124,34 @@ pub(super) fn children_chunk(
 ) {
     let np = out.len() / (8 * c_out);
     let pmap = &pmap[p0 * 27..][..np * 27];
-    offsets_into(x, 64, packed, c_out, relu, out, scratch, |v, rows| {
+    let n_in = x.len() / packed.c_in.max(1);
+    let fill = |v: usize, rows: &mut Vec<(u32, u32)>| {
         let (s, k) = (v / 8, parent_offset[v / 8][v % 8]);
         rows.resize(np, (0, 0));
         let mut m = 0;
         for (p, t) in pmap.chunks_exact(27).enumerate() {
             let i = t[k];
             rows[m] = ((8 * p + s) as u32, i);
-            m += usize::from(i != NONE);
+            m += usize::from((i as usize) < n_in);
         }
         rows.truncate(m);
-    });
+    };
+    // SAFETY: `fill` lists output rows 8p + s < 8·np = n (each once per slot, s < 8 fixed per
+    // slot) and input rows < n_in only.
+    unsafe { offsets_into(x, 64, packed, c_out, relu, out, scratch, fill) };
 }
 
 /// The kernel's core for one chunk of `out.len() / c_out` output rows: for each of `vol`
 /// offsets, `fill(k, rows)` lists the `(output row in the chunk, input row)` pairs that read an
-/// input at `k` (each output row at most once per offset), and those rows accumulate
-/// `x[input] · W_k`, offsets in order; then bias-initialised sums are written out, ReLU'd if asked.
+/// input at `k`, and those rows accumulate `x[input] · W_k`, offsets in order; then
+/// bias-initialised sums are written out, ReLU'd if asked.
+///
+/// # Safety
+/// Every pair `fill` lists must have an output row `< out.len() / c_out` and an input row
+/// `< x.len() / c_in`, and no output row twice for one offset (the rows are read and written
+/// through raw pointers).
 #[allow(clippy::too_many_arguments)]
-fn offsets_into(
+unsafe fn offsets_into(
     x: &[f32],
     vol: usize,
     packed: &PackedWeights,
@@ -156,19 +170,15 @@ fn offsets_into(
     }
     for k in 0..vol {
         fill(k, &mut scratch.rows);
-        // Out-of-range rows cannot come from a KernelMap; dropping them keeps the raw reads below
-        // in bounds whatever `fill` listed.
-        if scratch.rows.iter().any(|&(r, i)| (i as usize) >= n_in || (r as usize) >= n) {
-            scratch.rows.retain(|&(r, i)| (i as usize) < n_in && (r as usize) < n);
-        }
+        debug_assert!(scratch.rows.iter().all(|&(r, i)| (i as usize) < n_in && (r as usize) < n), "row out of range");
         if scratch.rows.is_empty() {
             continue;
         }
         let wk = &packed.w[k * c_in * p..][..c_in * p];
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `PackedWeights::new` checked AVX2 + FMA; every row index is < n_in (inputs) or
-        // < n (accumulators) (filtered above), `wk` holds c_in·P weights, and the rows of one
-        // offset are distinct (`fill`'s contract; a repeated row would only sum twice, in order).
+        // < n (accumulators) and the rows of one offset are distinct (the caller's contract), and
+        // `wk` holds c_in·P weights.
         unsafe {
             // Wide rows in panels of at most 3 registers (24 channels), so that the
             // accumulators of R rows stay in the 16 AVX registers.
