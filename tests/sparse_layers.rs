@@ -187,3 +187,36 @@ fn sparse_layers_keep_sites_and_handle_empty_sets() {
     let back = SparseTensor::from_dense(dense, x.set.clone());
     assert_eq!(vec_of(back.features), vec_of(x.features.clone()));
 }
+
+#[test]
+fn the_convolution_of_children_matches_expanding_first_with_gradients() {
+    // SG-NN's expansion then a submanifold convolution, computed on the parents
+    // (`SparseConv::forward_children`), against the expansion materialised and convolved, both
+    // through burn's autodiff: outputs and the gradients of the parents' features and weights.
+    let dev = Device::flex().autodiff();
+    let mut rng = SplitMix64::new(11);
+    let p = problem(SparseConvKind::Submanifold, 5);
+    let conv = SparseConvConfig::submanifold(p.c_in, p.c_out).init(&mut rng, &dev);
+    let maps = KernelMapCache::new();
+    let mut run = |fused: bool| {
+        let x = Tensor::<2>::from_data(TensorData::new(p.x.clone(), [p.set.len(), p.c_in]), &dev).require_grad();
+        let parents = SparseTensor::new(p.set.clone(), x.clone());
+        let y = if fused {
+            conv.forward_children(&parents, &maps).expect("children")
+        } else {
+            conv.forward(&parents.expand_children().expect("children"), &maps)
+        };
+        assert_eq!(y.set.coords(), p.set.children().expect("children").coords(), "children in expansion order");
+        let r: Vec<f32> = (0..y.len() * p.c_out).map(|i| ((i * 7919) % 13) as f32 / 6.0 - 1.0).collect();
+        let r = Tensor::<2>::from_data(TensorData::new(r, [y.len(), p.c_out]), &dev);
+        let g = (y.features.clone() * r).sum().backward();
+        let dw = conv.weight.val().grad(&g).expect("dw");
+        (vec_of(y.features), vec_of(x.grad(&g).expect("dx")), vec_of(dw))
+    };
+    let (a, b) = (run(true), run(false));
+    for (what, x, y) in [("output", &a.0, &b.0), ("input gradient", &a.1, &b.1), ("weight gradient", &a.2, &b.2)] {
+        let scale = y.iter().fold(1.0f32, |m, v| m.max(v.abs()));
+        let d = max_diff(x, y);
+        assert!(d <= 1e-5 * scale, "{what}: max |Δ| {d} (scale {scale})");
+    }
+}

@@ -8,7 +8,7 @@ use sgnn_runtime::SplitMix64;
 use sgnn_runtime::sparse::{
     BatchNorm, COORD_MAX, COORD_MIN, ConvWeights, Coord, CoordError, CoordSet, DenseGrid, KernelMap, KernelMapCache, Linear,
     RowMap, concat_skip, concat_skip_backward, conv_backward, conv_forward, conv_forward_of_children, conv_input_grad,
-    gather_rows, scatter_add_rows,
+    conv_input_grad_of_children, conv_weight_grad, conv_weight_grad_of_children, gather_rows, scatter_add_rows,
 };
 
 /// Random coordinate sets: `slab` = surface-like (a few 2-voxel-thick planes), else uniform in a box.
@@ -411,6 +411,32 @@ fn the_convolution_of_children_computed_on_their_parents() {
             );
             let short = &x[..x.len() - ci];
             assert!(conv_forward_of_children(short, &parent_map, &w, relu).is_err(), "a parent row missing is an error");
+            // Both gradients against the expanded convolution's, the expansion's adjoint (the
+            // sum over each parent's eight children) applied to its input gradient.
+            let dy = random(&mut rng, children.len() * co);
+            let expansion = RowMap::expansion(coarse.len());
+            let want_dx = scatter_add_rows(&conv_input_grad(&dy, &child_map, &w).expect("dx"), ci, &expansion);
+            let (want_dw, want_db) = conv_weight_grad(&expanded, &dy, &child_map, &w).expect("dw");
+            let got_dx = conv_input_grad_of_children(&dy, &parent_map, &w).expect("dx of children");
+            let (got_dw, got_db) = conv_weight_grad_of_children(&x, &dy, &parent_map, &w).expect("dw of children");
+            let close = |got: &[f32], want: &[f32], what: &str| {
+                assert_eq!(got.len(), want.len(), "{what}");
+                let scale = want.iter().fold(1.0f32, |m, v| m.max(v.abs()));
+                let worst = got.iter().zip(want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+                assert!(worst <= 2e-5 * scale, "C {ci} → {co}, {what}: worst {worst} of {scale}");
+            };
+            close(&got_dx, &want_dx, "input gradient");
+            close(&got_dw, &want_dw, "weight gradient");
+            close(&got_db, &want_db, "bias gradient");
+            let (dx1, (dw1, _)) = in_pool(1, || {
+                (
+                    conv_input_grad_of_children(&dy, &parent_map, &w).expect("dx"),
+                    conv_weight_grad_of_children(&x, &dy, &parent_map, &w).expect("dw"),
+                )
+            });
+            let same = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits());
+            assert!(same(&dx1, &got_dx) && same(&dw1, &got_dw), "C {ci} → {co}: the same gradient bits on one thread");
+            assert!(conv_input_grad_of_children(&dy[co..], &parent_map, &w).is_err(), "a child's gradient missing is an error");
         }
         let down = KernelMap::down(&children, &coarse).expect("down map");
         let w = weights(&mut rng, 27, 4, 4, false);

@@ -82,8 +82,8 @@ impl Refinement {
     /// If children leave the coordinate range.
     pub fn forward(&self, x: &SparseTensor, maps: &KernelMapCache) -> Result<RefinementOutput, sgnn_runtime::sparse::CoordError> {
         let y = self.bnr.forward(&self.fcn.forward(&self.conv_in.forward(x, maps), maps));
-        let children = y.expand_children()?;
-        let f = self.bnr_up.forward(&self.conv_up.forward(&children, maps));
+        // The expansion and the convolution after it, computed on the parents.
+        let f = self.bnr_up.forward(&self.conv_up.forward_children(&y, maps)?);
         let occ = self.occ.forward(f.features.clone());
         let sdf = self.sdf.forward(f.features.clone());
         Ok(RefinementOutput { features: f, occ, sdf })

@@ -17,7 +17,10 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
 use burn::backend::{Autodiff, Flex, TensorMetadata};
 use burn::tensor::{Tensor, TensorData};
-use sgnn_runtime::sparse::{ConvWeights, KernelMap, conv_forward, conv_input_grad, conv_weight_grad};
+use sgnn_runtime::sparse::{
+    ConvWeights, KernelMap, conv_forward, conv_forward_of_children, conv_input_grad, conv_input_grad_of_children,
+    conv_weight_grad, conv_weight_grad_of_children,
+};
 
 type Ad = Autodiff<Flex>;
 
@@ -56,16 +59,28 @@ fn timed<T>(f: impl FnOnce() -> T) -> T {
     out
 }
 
-fn forward(x: &FlexTensor, w: &FlexTensor, map: &KernelMap) -> FlexTensor {
+/// Which convolution a map drives: its own (input and output sets of the map), or that of all
+/// eight children of every site of the map's (submanifold) set, each child carrying its parent's
+/// features (SG-NN's expansion followed by a submanifold convolution, computed on the parents).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Over {
+    Map,
+    Children,
+}
+
+fn forward(x: &FlexTensor, w: &FlexTensor, map: &KernelMap, over: Over) -> FlexTensor {
     let cw = weights(w);
-    let y =
-        timed(|| conv_forward(slice(x), map, &cw, false)).expect("sparse conv: feature rows, weights and kernel map disagree");
-    flex(y, vec![map.n_out(), cw.c_out])
+    let (y, rows) = match over {
+        Over::Map => (timed(|| conv_forward(slice(x), map, &cw, false)), map.n_out()),
+        Over::Children => (timed(|| conv_forward_of_children(slice(x), map, &cw, false)), 8 * map.n_in()),
+    };
+    flex(y.expect("sparse conv: feature rows, weights and kernel map disagree"), vec![rows, cw.c_out])
 }
 
 #[derive(Debug)]
 struct SparseConvBackward {
     map: Arc<KernelMap>,
+    over: Over,
 }
 
 impl Backward<Flex, 2> for SparseConvBackward {
@@ -77,12 +92,19 @@ impl Backward<Flex, 2> for SparseConvBackward {
         let (x, w) = ops.state;
         let cw = weights(&w);
         if let Some(node) = node_x {
-            let dx = timed(|| conv_input_grad(slice(&dy), &self.map, &cw)).expect("sparse conv backward: shapes");
+            let dx = timed(|| match self.over {
+                Over::Map => conv_input_grad(slice(&dy), &self.map, &cw),
+                Over::Children => conv_input_grad_of_children(slice(&dy), &self.map, &cw),
+            })
+            .expect("sparse conv backward: shapes");
             grads.register::<Flex>(node.id, flex(dx, vec![self.map.n_in(), cw.c_in]));
         }
         if let Some(node) = node_w {
-            let (dw, _) =
-                timed(|| conv_weight_grad(slice(&x), slice(&dy), &self.map, &cw)).expect("sparse conv backward: shapes");
+            let (dw, _) = timed(|| match self.over {
+                Over::Map => conv_weight_grad(slice(&x), slice(&dy), &self.map, &cw),
+                Over::Children => conv_weight_grad_of_children(slice(&x), slice(&dy), &self.map, &cw),
+            })
+            .expect("sparse conv backward: shapes");
             grads.register::<Flex>(node.id, flex(dw, vec![cw.volume, cw.c_in, cw.c_out]));
         }
     }
@@ -97,6 +119,24 @@ impl Backward<Flex, 2> for SparseConvBackward {
 /// If the tensors are not on the flex backend or their shapes disagree with the map (both are
 /// programming errors: the model builds maps and features together).
 pub fn sparse_conv(x: Tensor<2>, w: Tensor<3>, map: Arc<KernelMap>) -> Tensor<2> {
+    tracked_conv(x, w, map, Over::Map)
+}
+
+/// The submanifold 3³ convolution of the eight children of every site of `parent_map`'s set
+/// (child `o` of row `r` at row `8r + o`), each child carrying its parent's features `x`: SG-NN's
+/// expansion followed by a submanifold convolution, computed on the parents with the parents' map
+/// ([`conv_forward_of_children`]), differentiable in `x` and `w`.
+///
+/// # Shapes
+/// * `x`: `[parent_map.n_in(), c_in]`, `w`: `[27, c_in, c_out]` → `[8 · parent_map.n_in(), c_out]`.
+///
+/// # Panics
+/// As [`sparse_conv`].
+pub fn sparse_conv_of_children(x: Tensor<2>, w: Tensor<3>, parent_map: Arc<KernelMap>) -> Tensor<2> {
+    tracked_conv(x, w, parent_map, Over::Children)
+}
+
+fn tracked_conv(x: Tensor<2>, w: Tensor<3>, map: Arc<KernelMap>, over: Over) -> Tensor<2> {
     assert_eq!(x.dims()[0], map.n_in(), "sparse conv: {} feature rows for a map with {} inputs", x.dims()[0], map.n_in());
     assert_eq!(w.dims()[0], map.volume(), "sparse conv: weight volume {} for a map of volume {}", w.dims()[0], map.volume());
     assert_eq!(x.dims()[1], w.dims()[1], "sparse conv: {} feature channels for weights with {} inputs", x.dims()[1], w.dims()[1]);
@@ -106,21 +146,21 @@ pub fn sparse_conv(x: Tensor<2>, w: Tensor<3>, map: Arc<KernelMap>) -> Tensor<2>
         let wa = w.try_into_primitive::<Ad>().expect("sparse conv: an autodiff flex tensor (no checkpointing) expected");
         let xp = contiguous_f32(xa.primitive().clone());
         let wp = contiguous_f32(wa.primitive().clone());
-        let step = SparseConvBackward { map: map.clone() };
+        let step = SparseConvBackward { map: map.clone(), over };
         let out = match <SparseConvBackward as Backward<Flex, 2>>::prepare::<NoCheckpointing>(step, [xa.node(), wa.node()])
             .compute_bound()
             .stateful()
         {
             OpsKind::Tracked(prep) => {
-                let y = forward(&xp, &wp, &map);
+                let y = forward(&xp, &wp, &map, over);
                 prep.finish((xp, wp), y)
             }
-            OpsKind::UnTracked(prep) => prep.finish(forward(&xp, &wp, &map)),
+            OpsKind::UnTracked(prep) => prep.finish(forward(&xp, &wp, &map, over)),
         };
         Tensor::<2>::from_primitive::<Ad>(out)
     } else {
         let xp = contiguous_f32(x.try_into_primitive::<Flex>().expect("sparse conv: a flex tensor expected"));
         let wp = contiguous_f32(w.try_into_primitive::<Flex>().expect("sparse conv: a flex tensor expected"));
-        Tensor::<2>::from_primitive::<Flex>(forward(&xp, &wp, &map))
+        Tensor::<2>::from_primitive::<Flex>(forward(&xp, &wp, &map, over))
     }
 }

@@ -6,9 +6,9 @@ use std::sync::Arc;
 use burn::module::{Module, Param};
 use burn::tensor::{Device, Tensor, TensorData};
 use sgnn_runtime::SplitMix64;
-use sgnn_runtime::sparse::KernelMapCache;
+use sgnn_runtime::sparse::{CoordError, KernelMapCache};
 
-use super::{SparseTensor, sparse_conv};
+use super::{SparseTensor, sparse_conv, sparse_conv_of_children};
 
 /// What a [`SparseConv`] connects.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -107,5 +107,27 @@ impl SparseConv {
         }
         .expect("kernel maps of a downsampled or identical set always exist");
         SparseTensor::new(out_set, sparse_conv(x.features.clone(), self.weight.val(), map))
+    }
+
+    /// This submanifold convolution applied to SG-NN's generative upsampling of `x` — the eight
+    /// children of every site (child `o` of row `r` at row `8r + o`), each with its parent's
+    /// features — computed on the parents ([`sparse_conv_of_children`]): the same as
+    /// `self.forward(&x.expand_children()?, maps)` up to rounding, without the 8× copy or a
+    /// kernel map over the children.
+    ///
+    /// # Errors
+    /// If children leave the coordinate range.
+    ///
+    /// # Panics
+    /// If this is a strided convolution.
+    pub fn forward_children(&self, x: &SparseTensor, maps: &KernelMapCache) -> Result<SparseTensor, CoordError> {
+        assert_eq!(self.kind(), SparseConvKind::Submanifold, "the convolution of children is a submanifold one");
+        let children = Arc::new(x.set.children()?);
+        if x.is_empty() {
+            let device = x.features.device();
+            return Ok(SparseTensor::new(children, Tensor::zeros([0, self.c_out()], &device)));
+        }
+        let map = maps.submanifold(&x.set, 3).expect("a 3³ submanifold map always exists");
+        Ok(SparseTensor::new(children, sparse_conv_of_children(x.features.clone(), self.weight.val(), map)))
     }
 }

@@ -15,7 +15,7 @@
 
 use rayon::prelude::*;
 
-use super::conv::{SparseConvError, check};
+use super::conv::{SparseConvError, WEIGHT_GRAD_GROUPS, check};
 use super::row_kernel::{self, PackedWeights, Scratch};
 use super::{ConvWeights, KernelMap, MapKind, NONE};
 
@@ -76,17 +76,8 @@ pub fn conv_forward_of_children(
     weights: &ConvWeights,
     relu: bool,
 ) -> Result<Vec<f32>, SparseConvError> {
-    check("kernel volume of the weights", weights.volume, 27)?;
-    let kernel = match parent_map.kind() {
-        MapKind::Submanifold { kernel } => kernel as usize,
-        MapKind::Down => 0,
-    };
-    check("kernel edge of the parents' submanifold map", kernel, 3)?;
+    validate(parent_map, weights)?;
     let (ci, co) = (weights.c_in, weights.c_out);
-    check("weights", weights.w.len(), 27 * ci * co)?;
-    if let Some(b) = &weights.bias {
-        check("bias", b.len(), co)?;
-    }
     let n = parent_map.n_in();
     check("parent features", parents.len(), n * ci)?;
     let mut y = vec![0.0f32; 8 * n * co];
@@ -127,6 +118,143 @@ pub fn conv_forward_of_children(
         }),
     }
     Ok(y)
+}
+
+/// The parents' map must be a submanifold 3³ one, the weights 27 taps of matching sizes.
+fn validate(parent_map: &KernelMap, weights: &ConvWeights) -> Result<(), SparseConvError> {
+    check("kernel volume of the weights", weights.volume, 27)?;
+    let kernel = match parent_map.kind() {
+        MapKind::Submanifold { kernel } => kernel as usize,
+        MapKind::Down => 0,
+    };
+    check("kernel edge of the parents' submanifold map", kernel, 3)?;
+    check("weights", weights.w.len(), 27 * weights.c_in * weights.c_out)?;
+    if let Some(b) = &weights.bias {
+        check("bias", b.len(), weights.c_out)?;
+    }
+    Ok(())
+}
+
+/// The input gradient of [`conv_forward_of_children`] with respect to the parents' features:
+/// `d_parents[q] = Σ_{(p, s, j): p's child s reads q in slot j} dy[8p + s] · W̃ᵀ_{s,j}` — the
+/// expansion's adjoint (the sum over a parent's eight children) folded in.
+///
+/// # Shapes
+/// * `dy`: `[8 · parent_map.n_in(), c_out]` → returns `[parent_map.n_in(), c_in]`.
+pub fn conv_input_grad_of_children(
+    dy: &[f32],
+    parent_map: &KernelMap,
+    weights: &ConvWeights,
+) -> Result<Vec<f32>, SparseConvError> {
+    validate(parent_map, weights)?;
+    let (ci, co) = (weights.c_in, weights.c_out);
+    let n = parent_map.n_in();
+    check("output gradient of the children", dy.len(), 8 * n * co)?;
+    let mut dx = vec![0.0f32; n * ci];
+    if ci == 0 {
+        return Ok(dx);
+    }
+    let w = folded(weights);
+    // W̃ᵀ per slot: [64, c_out, c_in].
+    let mut wt = vec![0.0f32; w.len()];
+    for (dst, src) in wt.chunks_exact_mut(ci * co).zip(w.chunks_exact(ci * co)) {
+        for i in 0..ci {
+            for o in 0..co {
+                dst[o * ci + i] = src[i * co + o];
+            }
+        }
+    }
+    let offsets = parent_offsets();
+    let table = parent_map.table();
+    match PackedWeights::new(&wt, 64, co, ci, None) {
+        Some(packed) => {
+            dx.par_chunks_mut(PARENTS_PER_CHUNK * ci).enumerate().for_each_init(Scratch::default, |scratch, (c, out)| {
+                row_kernel::children_input_grad_chunk(dy, table, &offsets, &packed, ci, c * PARENTS_PER_CHUNK, out, scratch)
+            })
+        }
+        None => dx.par_chunks_mut(PARENTS_PER_CHUNK * ci).enumerate().for_each(|(c, out)| {
+            for (r, row) in out.chunks_exact_mut(ci).enumerate() {
+                let q = c * PARENTS_PER_CHUNK + r;
+                for v in 0..64 {
+                    let (s, k) = (v / 8, 26 - offsets[v / 8][v % 8]);
+                    let p = table[q * 27 + k];
+                    if p == NONE {
+                        continue;
+                    }
+                    let g = &dy[(8 * p as usize + s) * co..][..co];
+                    for (&gb, wr) in g.iter().zip(wt[v * ci * co..][..ci * co].chunks_exact(ci)) {
+                        row.iter_mut().zip(wr).for_each(|(d, &wv)| *d += gb * wv);
+                    }
+                }
+            }
+        }),
+    }
+    Ok(dx)
+}
+
+/// The weight and bias gradients of [`conv_forward_of_children`]: `dW_k = Σ_{slots (s, j) ∋ k}
+/// Σ_p x[p's neighbour in slot j]ᵀ · dy[8p + s]` (`[27, c_in, c_out]`) and `Σ dy` (`[c_out]`),
+/// summed over fixed groups of parents in order (the same bits at any thread count).
+///
+/// # Shapes
+/// * `parents`: `[parent_map.n_in(), c_in]`, `dy`: `[8 · parent_map.n_in(), c_out]`.
+pub fn conv_weight_grad_of_children(
+    parents: &[f32],
+    dy: &[f32],
+    parent_map: &KernelMap,
+    weights: &ConvWeights,
+) -> Result<(Vec<f32>, Vec<f32>), SparseConvError> {
+    validate(parent_map, weights)?;
+    let (ci, co) = (weights.c_in, weights.c_out);
+    let n = parent_map.n_in();
+    check("parent features", parents.len(), n * ci)?;
+    check("output gradient of the children", dy.len(), 8 * n * co)?;
+    let offsets = parent_offsets();
+    let table = parent_map.table();
+    let per_group = n.div_ceil(WEIGHT_GRAD_GROUPS).max(1);
+    let partials: Vec<(Vec<f32>, Vec<f32>)> = (0..WEIGHT_GRAD_GROUPS)
+        .into_par_iter()
+        .map(|g| {
+            let (start, end) = ((g * per_group).min(n), ((g + 1) * per_group).min(n));
+            let mut db = vec![0.0f32; co];
+            for row in dy[8 * start * co..8 * end * co].chunks_exact(co.max(1)) {
+                db.iter_mut().zip(row).for_each(|(d, v)| *d += v);
+            }
+            if let Some(dw) = row_kernel::children_weight_grad_range(parents, ci, dy, co, table, &offsets, start, end) {
+                return (dw, db);
+            }
+            let mut dw = vec![0.0f32; 64 * ci * co];
+            for p in start..end {
+                for (v, dwv) in dw.chunks_exact_mut((ci * co).max(1)).enumerate().take(64) {
+                    let (s, k) = (v / 8, offsets[v / 8][v % 8]);
+                    let i = table[p * 27 + k];
+                    if i == NONE {
+                        continue;
+                    }
+                    let (xr, g) = (&parents[i as usize * ci..][..ci], &dy[(8 * p + s) * co..][..co]);
+                    for (&xa, dr) in xr.iter().zip(dwv.chunks_exact_mut(co.max(1))) {
+                        dr.iter_mut().zip(g).for_each(|(d, &gb)| *d += xa * gb);
+                    }
+                }
+            }
+            (dw, db)
+        })
+        .collect();
+    let mut dws = vec![0.0f32; 64 * ci * co];
+    let mut db = vec![0.0f32; co];
+    for (pw, pb) in &partials {
+        dws.iter_mut().zip(pw).for_each(|(d, p)| *d += p);
+        db.iter_mut().zip(pb).for_each(|(d, p)| *d += p);
+    }
+    // Unfold: each tap's gradient is the sum of its slots' (ascending).
+    let block = ci * co;
+    let mut dw = vec![0.0f32; 27 * block];
+    for v in 0..64 {
+        for k in folded_taps(v / 8, v % 8) {
+            dw[k * block..][..block].iter_mut().zip(&dws[v * block..][..block]).for_each(|(d, s)| *d += s);
+        }
+    }
+    Ok((dw, db))
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ use super::{KernelMap, NONE};
 /// Output rows per work item: the chunk's output (≤ 256 × C floats) and gathered inputs stay in cache.
 const CHUNK: usize = 256;
 /// The weight gradient is reduced over this many fixed groups of output rows, in order.
-const WEIGHT_GRAD_GROUPS: usize = 16;
+pub(super) const WEIGHT_GRAD_GROUPS: usize = 16;
 
 /// Weights of a sparse convolution in GEMM layout.
 ///

@@ -21,7 +21,7 @@ mod row_kernel;
 mod rows;
 
 pub use batch_norm::BatchNorm;
-pub use children_conv::conv_forward_of_children;
+pub use children_conv::{conv_forward_of_children, conv_input_grad_of_children, conv_weight_grad_of_children};
 pub use conv::{ConvGrads, ConvWeights, SparseConvError, conv_backward, conv_forward, conv_input_grad, conv_weight_grad};
 pub use coord::{BATCH_BITS, COORD_MAX, COORD_MIN, Coord, CoordError, MAX_BATCH, sort_for_locality};
 pub use coord_set::CoordSet;

@@ -16,8 +16,6 @@
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::{__m256, _mm256_broadcast_ss, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_setzero_ps, _mm256_storeu_ps};
 
-use super::NONE;
-
 /// Widest output these kernels handle (6 AVX registers per row).
 pub(super) const MAX_OUT: usize = 48;
 
@@ -91,7 +89,7 @@ pub(super) fn chunk(
     let n_in = x.len() / packed.c_in.max(1);
     let fill = |k: usize, rows: &mut Vec<(u32, u32)>| {
         // Branch-free: every row is written, and the count advances only for rows with an input
-        // in range ([`NONE`] is not: no set has that many rows).
+        // in range ([`super::NONE`] is not: no set has that many rows).
         rows.resize(n, (0, 0));
         let mut m = 0;
         for (r, t) in table.chunks_exact(vol).enumerate() {
@@ -139,6 +137,41 @@ pub(super) fn children_chunk(
     // SAFETY: `fill` lists output rows 8p + s < 8·np = n (each once per slot, s < 8 fixed per
     // slot) and input rows < n_in only.
     unsafe { offsets_into(x, 64, packed, c_out, relu, out, scratch, fill) };
+}
+
+/// One chunk of parents `q0 .. q0 + out.len() / c_in` of the input gradient of the children's
+/// convolution: `out[q] = Σ_{s, j} dy[8·pmap[q·27 + 26 − parent_offset[s][j]] + s] · W̃ᵀ_{8s + j}`
+/// (the parent `p` whose child `s` reads `q` in slot `j` is `q`'s neighbour at the mirrored
+/// offset), with `packed` the transposed folded weights (`[64, c_out, c_in]`).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn children_input_grad_chunk(
+    dy: &[f32],
+    pmap: &[u32],
+    parent_offset: &[[usize; 8]; 8],
+    packed: &PackedWeights,
+    c_in: usize,
+    q0: usize,
+    out: &mut [f32],
+    scratch: &mut Scratch,
+) {
+    let nq = out.len() / c_in;
+    let n_parents = pmap.len() / 27;
+    let n_dy = dy.len() / packed.c_in.max(1);
+    let pmap = &pmap[q0 * 27..][..nq * 27];
+    let fill = |v: usize, rows: &mut Vec<(u32, u32)>| {
+        let (s, k) = (v / 8, 26 - parent_offset[v / 8][v % 8]);
+        rows.resize(nq, (0, 0));
+        let mut m = 0;
+        for (q, t) in pmap.chunks_exact(27).enumerate() {
+            let p = t[k] as usize;
+            let i = (8 * p + s).min(u32::MAX as usize) as u32;
+            rows[m] = (q as u32, i);
+            m += usize::from(p < n_parents && (i as usize) < n_dy);
+        }
+        rows.truncate(m);
+    };
+    // SAFETY: `fill` lists output rows q < nq (each once per slot) and input rows < n_dy only.
+    unsafe { offsets_into(dy, 64, packed, c_in, false, out, scratch, fill) };
 }
 
 /// The kernel's core for one chunk of `out.len() / c_out` output rows: for each of `vol`
@@ -302,30 +335,84 @@ pub(super) fn weight_grad_range(
     start: usize,
     end: usize,
 ) -> Option<Vec<f32>> {
+    let n_in = x.len() / c_in.max(1);
+    let end = end.min(dy.len() / c_out.max(1));
+    let blocks = (start..end).step_by(GRAD_BLOCK).map(|o0| (o0, (o0 + GRAD_BLOCK).min(end)));
+    let fill = |(o0, o1): (usize, usize), k: usize, rows: &mut Vec<(u32, u32)>| {
+        rows.extend((o0..o1).filter_map(|o| {
+            let i = table[o * vol + k];
+            ((i as usize) < n_in).then_some((o as u32, i))
+        }));
+    };
+    // SAFETY: `fill` lists output rows o < end ≤ dy's rows and input rows < n_in only.
+    unsafe { weight_grad_lists(x, c_in, dy, c_out, vol, blocks, fill) }
+}
+
+/// The weight gradient of the children's convolution (`children_conv`) over parents
+/// `start..end`, per folded slot `v = 8s + j`: `dW̃_v[c][o] = Σ_p x[pmap[p·27 + parent_offset[s][j]]][c]
+/// · dy[8p + s][o]` (`[64, c_in, c_out]`), or `None` if this CPU or width does not suit the kernel.
+/// Parents in order, one FMA per term: a fixed range gives the same bits on any thread.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn children_weight_grad_range(
+    x: &[f32],
+    c_in: usize,
+    dy: &[f32],
+    c_out: usize,
+    pmap: &[u32],
+    parent_offset: &[[usize; 8]; 8],
+    start: usize,
+    end: usize,
+) -> Option<Vec<f32>> {
+    let n_in = x.len() / c_in.max(1);
+    let end = end.min(dy.len() / c_out.max(1) / 8).min(pmap.len() / 27);
+    let blocks = (start..end).step_by(GRAD_BLOCK / 8).map(|p0| (p0, (p0 + GRAD_BLOCK / 8).min(end)));
+    let fill = |(p0, p1): (usize, usize), v: usize, rows: &mut Vec<(u32, u32)>| {
+        let (s, k) = (v / 8, parent_offset[v / 8][v % 8]);
+        rows.extend((p0..p1).filter_map(|p| {
+            let i = pmap[p * 27 + k];
+            ((i as usize) < n_in).then_some(((8 * p + s) as u32, i))
+        }));
+    };
+    // SAFETY: `fill` lists output rows 8p + s < 8·end ≤ dy's rows and input rows < n_in only.
+    unsafe { weight_grad_lists(x, c_in, dy, c_out, 64, blocks, fill) }
+}
+
+/// The weight-gradient core: for each block of output rows and each of `vol` offsets,
+/// `fill(block, k, rows)` appends the `(output row, input row)` pairs at `k`, and
+/// `dW_k += Σ x[input]ᵀ · dy[output]` over them, in the order listed; `None` if this CPU or width
+/// does not suit the kernel.
+///
+/// # Safety
+/// Every pair `fill` lists must have an output row `< dy.len() / c_out` and an input row
+/// `< x.len() / c_in`.
+unsafe fn weight_grad_lists(
+    x: &[f32],
+    c_in: usize,
+    dy: &[f32],
+    c_out: usize,
+    vol: usize,
+    blocks: impl Iterator<Item = (usize, usize)>,
+    mut fill: impl FnMut((usize, usize), usize, &mut Vec<(u32, u32)>),
+) -> Option<Vec<f32>> {
     if c_out == 0 || c_out > MAX_OUT || c_in == 0 || !cpu_has_avx2_fma() {
         return None;
     }
     let nb = c_out.div_ceil(8);
     let p = nb * 8;
-    let n_in = x.len() / c_in;
-    let n_out = dy.len() / c_out;
-    let end = end.min(n_out);
     let mut dwp = vec![0.0f32; vol * c_in * p];
     let mut rows: Vec<(u32, u32)> = Vec::new();
-    for o0 in (start..end).step_by(GRAD_BLOCK) {
-        let o1 = (o0 + GRAD_BLOCK).min(end);
+    for block in blocks {
         for k in 0..vol {
             rows.clear();
-            rows.extend((o0..o1).filter_map(|o| {
-                let i = table[o * vol + k];
-                (i != NONE && (i as usize) < n_in).then_some((o as u32, i))
-            }));
+            fill(block, k, &mut rows);
+            debug_assert!(rows.iter().all(|&(o, i)| (i as usize) < x.len() / c_in && (o as usize) < dy.len() / c_out));
             if rows.is_empty() {
                 continue;
             }
             let dwk = &mut dwp[k * c_in * p..][..c_in * p];
             #[cfg(target_arch = "x86_64")]
-            // SAFETY: AVX2 + FMA checked above; input rows < n_in, output rows < n_out.
+            // SAFETY: AVX2 + FMA checked above; input and output rows in range (the caller's
+            // contract).
             unsafe {
                 match nb {
                     1 => weight_grad_tiles::<1, 8, 8, 0>(x, c_in, dy, c_out, &rows, dwk, c_out),
