@@ -198,7 +198,7 @@ fn the_convolution_of_children_matches_expanding_first_with_gradients() {
     let p = problem(SparseConvKind::Submanifold, 5);
     let conv = SparseConvConfig::submanifold(p.c_in, p.c_out).init(&mut rng, &dev);
     let maps = KernelMapCache::new();
-    let mut run = |fused: bool| {
+    let run = |fused: bool| {
         let x = Tensor::<2>::from_data(TensorData::new(p.x.clone(), [p.set.len(), p.c_in]), &dev).require_grad();
         let parents = SparseTensor::new(p.set.clone(), x.clone());
         let y = if fused {
