@@ -1,5 +1,5 @@
 //! The submanifold convolution that follows SG-NN's generative upsampling, computed on the
-//! parents.
+//! parents: the forward pass (inference and training) and both gradients (training).
 //!
 //! An expansion gives every kept site all eight children, each carrying its parent's features.
 //! For a child `2p + b` (`b ∈ {0, 1}³`) the 3³ neighbour at offset `d` exists exactly when its
@@ -9,9 +9,12 @@
 //! 27 / 8 ≈ 3.4× fewer multiply-adds than the convolution of the expanded children, and no kernel
 //! map over the children (the parents' own submanifold map gives the 8 neighbours).
 //!
-//! The result equals the children's convolution up to the rounding of the folded sums (the
-//! taps are added before the product instead of after); it is deterministic and bit-identical at
-//! any thread count (fixed chunks, fixed order).
+//! The input gradient goes to the parents directly (the expansion's adjoint, a sum over the eight
+//! children, is folded in: a parent `q` read by child `s` of `p` in slot `j` is `p`'s neighbour at
+//! the slot's offset, so `p` is `q`'s at the mirrored one); the weight gradient is taken per slot
+//! and unfolded onto the 27 taps. Every result equals the children's convolution's up to the
+//! rounding of the folded sums (the taps are added before the product instead of after); each is
+//! deterministic and bit-identical at any thread count (fixed chunks and groups, fixed order).
 
 use rayon::prelude::*;
 
