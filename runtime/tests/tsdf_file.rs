@@ -101,3 +101,20 @@ fn inconsistent_headers_are_rejected() {
         eprintln!("{name}: {err}");
     }
 }
+
+/// A body that passes the checksum but lists one voxel twice is rejected, naming the voxel.
+#[test]
+fn a_voxel_listed_twice_is_rejected() {
+    let bytes = encode_tsdf(&small_volume(), serde_json::Value::Null);
+    let header_len = u32::from_le_bytes(bytes[12..16].try_into().expect("4 bytes")) as usize;
+    let coords = 16 + header_len;
+    let mut b = bytes[..bytes.len() - 8].to_vec();
+    // The second voxel's coordinates copied over the first's.
+    let second: Vec<u8> = b[coords + 12..coords + 24].to_vec();
+    b[coords..coords + 12].copy_from_slice(&second);
+    let sum = b.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3));
+    b.extend_from_slice(&sum.to_le_bytes());
+    let err = decode_tsdf(&b).err().expect("a duplicate voxel is an error");
+    assert!(err.contains("listed twice"), "{err}");
+    assert!(decode_tsdf(&bytes).is_ok(), "the file before the edit reads");
+}

@@ -157,6 +157,19 @@ impl TsdfVolume {
         Ok(())
     }
 
+    /// [`TsdfVolume::set_fused`] for a voxel without a fused value: `Ok(false)`, and nothing
+    /// changed, if it already has one (a reader's duplicate check without a set of every voxel).
+    pub fn set_fused_new(&mut self, v: [i32; 3], sdf: f32, weight: f32) -> Result<bool, OutOfRange> {
+        let (block, i) = self.block_mut_or_insert(v)?;
+        let band = block.band.get_or_insert_with(Default::default);
+        if band.weight[i] > 0.0 {
+            return Ok(false);
+        }
+        band.sdf[i] = sdf;
+        band.weight[i] = weight;
+        Ok(true)
+    }
+
     /// The fused linear colour at voxel `v`, if any.
     pub fn color(&self, v: [i32; 3]) -> Option<[f32; 3]> {
         let (b, i) = split_voxel(v);

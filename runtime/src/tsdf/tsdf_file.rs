@@ -274,7 +274,6 @@ pub fn decode_tsdf(bytes: &[u8]) -> Result<TsdfFile, String> {
 
     let tau = header.truncation_voxels;
     let mut volume = TsdfVolume::new(grid, tau);
-    let mut seen = FxHashSet::default();
     for i in 0..n {
         let v = [coords[3 * i], coords[3 * i + 1], coords[3 * i + 2]];
         let (s, w) = (sdf[i], weight[i]);
@@ -289,10 +288,10 @@ pub fn decode_tsdf(bytes: &[u8]) -> Result<TsdfFile, String> {
             Some(k) => return Err(format!("voxel {v:?}: known state {} contradicts its distance {s}", k.name())),
             None => return Err(format!("voxel {v:?}: known state code {} is not 0, 1 or 2", known[i])),
         }
-        if !seen.insert(v) {
+        // Every weight is positive (checked above), so a voxel set before has one.
+        if !volume.set_fused_new(v, s, w).map_err(|e| e.to_string())? {
             return Err(format!("voxel {v:?} is listed twice"));
         }
-        volume.set_fused(v, s, w).map_err(|e| e.to_string())?;
         if let Some(&cw) = color_weight.get(i) {
             if !(cw.is_finite() && cw >= 0.0) {
                 return Err(format!("voxel {v:?}: colour weight {cw} must be a number ≥ 0"));
