@@ -114,7 +114,7 @@ fn a_voxel_listed_twice_is_rejected() {
     b[coords..coords + 12].copy_from_slice(&second);
     let sum = b.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3));
     b.extend_from_slice(&sum.to_le_bytes());
-    let err = decode_tsdf(&b).err().expect("a duplicate voxel is an error");
+    let Err(err) = decode_tsdf(&b) else { panic!("a duplicate voxel was accepted") };
     assert!(err.contains("listed twice"), "{err}");
     assert!(decode_tsdf(&bytes).is_ok(), "the file before the edit reads");
 }
