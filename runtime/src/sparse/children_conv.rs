@@ -157,16 +157,8 @@ pub fn conv_input_grad_of_children(
     if ci == 0 {
         return Ok(dx);
     }
-    let w = folded(weights);
     // W̃ᵀ per slot: [64, c_out, c_in].
-    let mut wt = vec![0.0f32; w.len()];
-    for (dst, src) in wt.chunks_exact_mut(ci * co).zip(w.chunks_exact(ci * co)) {
-        for i in 0..ci {
-            for o in 0..co {
-                dst[o * ci + i] = src[i * co + o];
-            }
-        }
-    }
+    let wt = ConvWeights { volume: 64, c_in: ci, c_out: co, w: folded(weights), bias: None }.transposed(false);
     let offsets = parent_offsets();
     let table = parent_map.table();
     match PackedWeights::new(&wt, 64, co, ci, None) {

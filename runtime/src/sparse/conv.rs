@@ -67,7 +67,7 @@ impl ConvWeights {
 
     /// `[volume, c_out, c_in]`: each offset's matrix transposed, offsets optionally mirrored
     /// (`k ↦ volume − 1 − k`), for the input gradient.
-    fn transposed(&self, mirror: bool) -> Vec<f32> {
+    pub(super) fn transposed(&self, mirror: bool) -> Vec<f32> {
         let (vol, ci, co) = (self.volume, self.c_in, self.c_out);
         let mut t = vec![0.0; self.w.len()];
         for k in 0..vol {

@@ -88,16 +88,7 @@ pub(super) fn chunk(
     let table = &table[o0 * vol..][..n * vol];
     let n_in = x.len() / packed.c_in.max(1);
     let fill = |k: usize, rows: &mut Vec<(u32, u32)>| {
-        // Branch-free: every row is written, and the count advances only for rows with an input
-        // in range ([`super::NONE`] is not: no set has that many rows).
-        rows.resize(n, (0, 0));
-        let mut m = 0;
-        for (r, t) in table.chunks_exact(vol).enumerate() {
-            let i = t[k];
-            rows[m] = (r as u32, i);
-            m += usize::from((i as usize) < n_in);
-        }
-        rows.truncate(m);
+        list_in_range(rows, n_in, table.chunks_exact(vol).enumerate().map(|(r, t)| (r as u32, t[k])));
     };
     // SAFETY: `fill` lists output rows r < n (one per table row of the chunk, each once per
     // offset) and input rows < n_in only.
@@ -125,14 +116,7 @@ pub(super) fn children_chunk(
     let n_in = x.len() / packed.c_in.max(1);
     let fill = |v: usize, rows: &mut Vec<(u32, u32)>| {
         let (s, k) = (v / 8, parent_offset[v / 8][v % 8]);
-        rows.resize(np, (0, 0));
-        let mut m = 0;
-        for (p, t) in pmap.chunks_exact(27).enumerate() {
-            let i = t[k];
-            rows[m] = ((8 * p + s) as u32, i);
-            m += usize::from((i as usize) < n_in);
-        }
-        rows.truncate(m);
+        list_in_range(rows, n_in, pmap.chunks_exact(27).enumerate().map(|(p, t)| ((8 * p + s) as u32, t[k])));
     };
     // SAFETY: `fill` lists output rows 8p + s < 8·np = n (each once per slot, s < 8 fixed per
     // slot) and input rows < n_in only.
@@ -155,23 +139,29 @@ pub(super) fn children_input_grad_chunk(
     scratch: &mut Scratch,
 ) {
     let nq = out.len() / c_in;
-    let n_parents = pmap.len() / 27;
     let n_dy = dy.len() / packed.c_in.max(1);
     let pmap = &pmap[q0 * 27..][..nq * 27];
     let fill = |v: usize, rows: &mut Vec<(u32, u32)>| {
         let (s, k) = (v / 8, 26 - parent_offset[v / 8][v % 8]);
-        rows.resize(nq, (0, 0));
-        let mut m = 0;
-        for (q, t) in pmap.chunks_exact(27).enumerate() {
-            let p = t[k] as usize;
-            let i = (8 * p + s).min(u32::MAX as usize) as u32;
-            rows[m] = (q as u32, i);
-            m += usize::from(p < n_parents && (i as usize) < n_dy);
-        }
-        rows.truncate(m);
+        // An absent neighbour (NONE) maps past every row of `dy`.
+        let child = |p: u32| (8 * p as usize + s).min(u32::MAX as usize) as u32;
+        list_in_range(rows, n_dy, pmap.chunks_exact(27).enumerate().map(|(q, t)| (q as u32, child(t[k]))));
     };
     // SAFETY: `fill` lists output rows q < nq (each once per slot) and input rows < n_dy only.
     unsafe { offsets_into(dy, 64, packed, c_in, false, out, scratch, fill) };
+}
+
+/// Replaces `rows` with the `(output row, input row)` pairs of `pairs` whose input row is below
+/// `n_in`, branch-free: every pair is written and the count advances only for those in range
+/// ([`super::NONE`] never is: no set has that many rows).
+fn list_in_range(rows: &mut Vec<(u32, u32)>, n_in: usize, pairs: impl ExactSizeIterator<Item = (u32, u32)>) {
+    rows.resize(pairs.len(), (0, 0));
+    let mut m = 0;
+    for (o, i) in pairs {
+        rows[m] = (o, i);
+        m += usize::from((i as usize) < n_in);
+    }
+    rows.truncate(m);
 }
 
 /// The kernel's core for one chunk of `out.len() / c_out` output rows: for each of `vol`
