@@ -186,6 +186,8 @@ fn submanifold_conv_matches_dense_conv_forward_and_gradients() {
         (32, 24, 1, false, 3),
         (7, 32, 1, true, 3),
         (24, 8, 2, true, 3),
+        // 25–32 output channels: the weight gradient's two 16-wide panels, the second partial.
+        (9, 29, 1, false, 3),
         // Rows wider than 32 run in panels of 24 channels (the skip joins' 26–48-channel
         // inputs make wide input gradients): full and partial last panels.
         (48, 16, 2, false, 3),

@@ -408,7 +408,12 @@ unsafe fn weight_grad_lists(
                     1 => weight_grad_tiles::<1, 8, 8, 0>(x, c_in, dy, c_out, &rows, dwk, c_out),
                     2 => weight_grad_tiles::<2, 6, 16, 0>(x, c_in, dy, c_out, &rows, dwk, c_out),
                     3 => weight_grad_tiles::<3, 3, 24, 0>(x, c_in, dy, c_out, &rows, dwk, c_out),
-                    4 => weight_grad_tiles::<4, 2, 32, 0>(x, c_in, dy, c_out, &rows, dwk, c_out),
+                    // Two 16-wide panels of 6 channels each: 12 accumulators and 8 loads per 12
+                    // FMAs, against 8 accumulators and 6 loads per 8 FMAs in one 32-wide panel.
+                    4 => {
+                        weight_grad_tiles::<2, 6, 32, 0>(x, c_in, dy, c_out, &rows, dwk, 16);
+                        weight_grad_tiles::<2, 6, 32, 16>(x, c_in, dy, c_out, &rows, dwk, c_out - 16);
+                    }
                     5 => {
                         weight_grad_tiles::<3, 3, 40, 0>(x, c_in, dy, c_out, &rows, dwk, 24);
                         weight_grad_tiles::<2, 6, 40, 24>(x, c_in, dy, c_out, &rows, dwk, c_out - 24);
