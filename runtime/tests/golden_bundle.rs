@@ -12,6 +12,14 @@ fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden/tiny")
 }
 
+/// The golden bundle and its input volume.
+fn golden_scene() -> (Bundle, sgnn_runtime::fusion::TsdfVolume) {
+    let dir = golden_dir();
+    let bundle = Bundle::load(&dir.join("bundle")).expect("golden bundle");
+    let volume = read_tsdf(&dir.join("input.tsdf")).expect("input").volume;
+    (bundle, volume)
+}
+
 #[test]
 fn runtime_reproduces_the_golden_outputs() {
     let dir = golden_dir();
@@ -173,9 +181,7 @@ fn sgnn_infer_complete_writes_a_valid_mesh_and_is_deterministic() {
 #[test]
 fn chunked_completion_tiles_without_seams_and_agrees_inside_cores() {
     use sgnn_runtime::bundle::{chunk_layout, complete_volume, complete_volume_chunked};
-    let dir = golden_dir();
-    let bundle = Bundle::load(&dir.join("bundle")).expect("golden bundle");
-    let volume = read_tsdf(&dir.join("input.tsdf")).expect("input").volume;
+    let (bundle, volume) = golden_scene();
     let whole = complete_volume(&bundle, &volume).expect("whole");
     let m = bundle.size_multiple();
     assert!(chunk_layout(m * 2, m).is_err() && chunk_layout(m * 3 + 1, m).is_err());
@@ -267,14 +273,39 @@ fn chunked_completion_tiles_without_seams_and_agrees_inside_cores() {
     }
 }
 
+/// One chunk over the whole scene: the chunked stages see every site the unchunked run does, in
+/// coordinates shifted by a multiple of the grid multiple, so the result must be the unchunked
+/// run's bit for bit (what changes with the chunk is only where its borders cut).
+#[test]
+fn a_chunk_as_large_as_the_scene_gives_the_unchunked_run_bit_for_bit() {
+    use sgnn_runtime::bundle::{chunk_layout, complete_volume, complete_volume_chunked};
+    let (bundle, volume) = golden_scene();
+    let whole = complete_volume(&bundle, &volume).expect("whole");
+    let m = bundle.size_multiple();
+    let big = whole.dims.iter().copied().max().unwrap_or(m);
+    let chunk = (3..)
+        .map(|k| k * m)
+        .find(|&c| chunk_layout(c, m).is_ok_and(|(_, core)| core >= big))
+        .expect("a chunk with a core over the scene");
+    assert!(bundle.encoder_chunk_layout(chunk).is_some(), "the encoder runs in chunks at {chunk}");
+    let one = complete_volume_chunked(&bundle, &volume, chunk).expect("one chunk");
+    let mut want = whole.volume.observed_voxels();
+    want.sort_unstable();
+    let mut got = one.volume.observed_voxels();
+    got.sort_unstable();
+    assert!(!want.is_empty());
+    assert_eq!(got, want, "the same voxels");
+    for v in &want {
+        assert_eq!(one.volume.sdf(*v).map(f32::to_bits), whole.volume.sdf(*v).map(f32::to_bits), "{v:?}");
+    }
+}
+
 #[test]
 fn the_site_funnel_counts_what_each_stage_kept_and_maps_die_after_their_last_use() {
     use std::collections::HashSet;
 
     use sgnn_runtime::bundle::SiteFunnel;
-    let dir = golden_dir();
-    let bundle = Bundle::load(&dir.join("bundle")).expect("golden bundle");
-    let volume = read_tsdf(&dir.join("input.tsdf")).expect("input").volume;
+    let (bundle, volume) = golden_scene();
     let result = bundle.execute(bundle.scene_input(&volume).expect("scene")).expect("execute");
     let funnel = SiteFunnel::of(&result);
     // By hand: the kept sites of each stage as sets of coordinates.
@@ -320,9 +351,7 @@ fn a_vote_over_quarter_turns_is_the_plain_completion_for_one_turn_and_narrows_wi
     use std::collections::HashSet;
 
     use sgnn_runtime::bundle::{TurnEnsemble, complete_parts, complete_turned, turn_volume};
-    let dir = golden_dir();
-    let bundle = Bundle::load(&dir.join("bundle")).expect("golden bundle");
-    let volume = read_tsdf(&dir.join("input.tsdf")).expect("input").volume;
+    let (bundle, volume) = golden_scene();
     let plain = complete_parts(&bundle, &volume, None, None).expect("plain").completion.volume;
     let one = complete_turned(&bundle, &volume, None, None, &TurnEnsemble::new(1, 1).expect("one")).expect("one turn");
     let one_vote = one.vote.expect("vote stats");

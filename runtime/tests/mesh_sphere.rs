@@ -106,3 +106,27 @@ fn mesh_to_tsdf_matches_the_analytic_sphere() {
     // The mesh is within ≈ 0.1 voxel of the sphere; its exact distance field is as close.
     assert!(n > 10_000 && worst < 0.15, "{n} voxels, max |Δ| {worst} voxels");
 }
+
+/// The edge report against a naive count over every pair of directed edges, on random meshes
+/// over few vertices (so that edges repeat, twin and stay open in every combination).
+#[test]
+fn the_edge_report_counts_what_a_naive_pairwise_count_does() {
+    let mut rng = sgnn_runtime::SplitMix64::new(3);
+    for case in 0..50 {
+        let vertices = 3 + rng.below(6) as u32;
+        let triangles: Vec<[u32; 3]> = (0..1 + rng.below(12))
+            .map(|_| [0; 3].map(|_| rng.below(vertices as usize) as u32))
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+            .collect();
+        let mesh = TriMesh { positions: vec![[0.0; 3]; vertices as usize], triangles, ..TriMesh::default() };
+        let directed: Vec<(u32, u32)> = mesh.triangles.iter().flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3]))).collect();
+        let mut distinct = directed.clone();
+        distinct.sort_unstable();
+        distinct.dedup();
+        let count = |e: (u32, u32)| directed.iter().filter(|&&d| d == e).count();
+        let boundary = distinct.iter().filter(|&&(a, b)| count((b, a)) == 0).count();
+        let non_manifold = distinct.iter().filter(|&&e| count(e) > 1).count();
+        let r = mesh.edge_report();
+        assert_eq!((r.boundary, r.non_manifold), (boundary, non_manifold), "case {case}: {:?}", mesh.triangles);
+    }
+}

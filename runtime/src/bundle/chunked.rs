@@ -3,9 +3,10 @@
 //! The dense coarse stage and every refinement level but the last run on the whole scene: they
 //! work on coarse grids, which are small, and their receptive fields are wide (the dense stage's
 //! spans the whole grid; a coarse level's FCN reaches hundreds of voxels), so chunking them would
-//! change predictions far from any border. The last refinement level and the surface
-//! prediction — the two finest resolutions, whose candidate sets dominate memory — run chunk by
-//! chunk: the grid is tiled into cores of `chunk − 2·margin` voxels, each run with `margin`
+//! change predictions far from any border. The last refinement level (but for its first
+//! convolution, which turns the wide skip join of the level before into the narrower
+//! features the chunks then crop) and the surface prediction — the two finest resolutions,
+//! whose candidate sets dominate memory — run chunk by chunk: the grid is tiled into cores of `chunk − 2·margin` voxels, each run with `margin`
 //! voxels of context on every side, keeping the predictions inside its core. Cores are disjoint,
 //! so there are no duplicate or missing voxels at seams; chunk origins are multiples of the
 //! network's size multiple, so every level sees the same sites as in an unchunked run, and away
@@ -255,18 +256,30 @@ impl Bundle {
         // Chunk from the last refinement level on (the finest two resolutions, where the
         // candidate sets — and memory — are largest); everything before runs on the whole scene.
         let last = format!("level{}", self.manifest.levels - 1);
-        let split = program
+        let stage = program
             .steps
             .iter()
             .position(|s| matches!(s, Step::Stage(name) if *name == last))
             .ok_or_else(|| ExecuteError::Input(format!("the plan has no stage {last:?} to chunk from")))?;
-        let seeds = program.steps[split..]
-            .iter()
-            .find_map(|s| match s {
-                Step::Conv { input, .. } => Some(*input),
-                _ => None,
-            })
-            .ok_or_else(|| ExecuteError::Input("no convolution after the chunk split".into()))?;
+        // The level's first convolution runs on the whole scene too: it reads the skip join of
+        // the level before, twice as wide as its output, which is then what every chunk crops
+        // (the wide input dies here instead of being held through the chunks), and it is
+        // computed once instead of in every overlapping chunk, exactly as unchunked.
+        // What a chunk needs sites of to run (the level's own features): that convolution's
+        // output, or without it the input of the level's first convolution.
+        let (split, seeds) = match program.steps.get(stage + 1) {
+            Some(Step::Conv { kind: super::ConvKind::Submanifold, out, .. }) => (stage + 2, Some(*out)),
+            _ => (
+                stage,
+                program.steps[stage..].iter().find_map(|s| match s {
+                    Step::Conv { input, .. } => Some(*input),
+                    _ => None,
+                }),
+            ),
+        };
+        let seeds = seeds
+            .filter(|&r| matches!(program.slots[r], super::program::Slot::Sparse { .. }))
+            .ok_or_else(|| ExecuteError::Input(format!("no sparse features of stage {last:?} to chunk")))?;
         let mut regs: Vec<Option<Reg>> = (0..program.registers()).map(|_| None).collect();
         let mut out = PlanResult::default();
         self.check_input(&sites, &tsdf, &free_space, dims)?;

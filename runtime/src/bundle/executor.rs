@@ -202,7 +202,16 @@ impl Bundle {
         };
         let m = &self.manifest;
         let p = &self.program;
-        let mut stage: Option<(String, Instant)> = None;
+        // A range that starts inside a stage times its steps under that stage.
+        let mut stage: Option<(String, Instant)> = p.steps[..range.start.min(p.steps.len())]
+            .iter()
+            .rev()
+            .find_map(|s| match s {
+                Step::Stage(name) => Some(name.clone()),
+                _ => None,
+            })
+            .filter(|_| !range.is_empty() && !matches!(p.steps.get(range.start), Some(Step::Stage(_))))
+            .map(|name| (name, Instant::now()));
         let close = |stage: &mut Option<(String, Instant)>, out: &mut PlanResult| {
             if let Some((name, t)) = stage.take() {
                 out.stages.push((name, t.elapsed().as_secs_f64()));

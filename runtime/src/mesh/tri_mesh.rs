@@ -66,18 +66,20 @@ impl TriMesh {
     /// Edges used by exactly one triangle (holes, or the mesh's open border).
     /// A closed, consistently oriented mesh has none, and no edge used twice in one direction.
     pub fn edge_report(&self) -> EdgeReport {
-        let mut directed: FxHashMap<(u32, u32), u32> = FxHashMap::default();
-        for t in &self.triangles {
-            for k in 0..3 {
-                *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
-            }
-        }
+        use rayon::slice::ParallelSliceMut;
+        // The directed edges as sorted `from << 32 | to` keys: 8 bytes an edge (a hash map of
+        // them held 3–4× that while growing, the largest allocation of a big scene's summary).
+        let mut edges: Vec<u64> = Vec::with_capacity(3 * self.triangles.len());
+        edges
+            .extend(self.triangles.iter().flat_map(|t| (0..3).map(move |k| (u64::from(t[k]) << 32) | u64::from(t[(k + 1) % 3]))));
+        edges.par_sort_unstable();
         let mut r = EdgeReport::default();
-        for (&(a, b), &n) in &directed {
-            if n > 1 {
+        for run in edges.chunk_by(|a, b| a == b) {
+            if run.len() > 1 {
                 r.non_manifold += 1;
             }
-            if !directed.contains_key(&(b, a)) {
+            let reverse = run[0].rotate_left(32);
+            if edges.binary_search(&reverse).is_err() {
                 r.boundary += 1;
             }
         }

@@ -8,7 +8,7 @@ use sgnn_runtime::bundle::{
     Bundle, PART_GAP_M, SiteFunnel, TurnEnsemble, annotate_blended, annotate_mesh, blend_completion, complete_parts,
     complete_turned, input_surface_areas, surface_areas, voxel_ratio,
 };
-use sgnn_runtime::fusion::{FusionParams, fuse_scan_multi_within};
+use sgnn_runtime::fusion::{FusionParams, TsdfVolume, fuse_scan_multi_within};
 use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
 use sgnn_runtime::tsdf::{read_tsdf, write_tsdf};
 
@@ -46,7 +46,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let t = Instant::now();
     let mut up_choice: Option<UpChoice> = None;
     let mut color_row: Option<String> = None;
-    let (input, mut fine, source) = if a.input.is_dir() {
+    let (input, target, source) = if a.input.is_dir() {
         let voxel_size = a.voxel_size.unwrap_or(DEFAULT_OUTPUT_VOXEL_SIZE);
         let k = voxel_ratio(m.voxel_size_m, voxel_size).ok_or_else(|| {
             anyhow::anyhow!(
@@ -98,11 +98,15 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         let fine = if k > 1 { fused.pop().map(|(f, _)| f) } else { None };
         let (v, report) = fused.pop().context("fusion returned no volume")?;
         // At the model's voxel size the scan's own values are kept where it observed, as at a finer one.
-        let fine = fine.or_else(|| (!a.raw).then(|| v.clone()));
+        let target = match fine {
+            Some(f) => BlendTarget::Fine(f),
+            None if a.raw => BlendTarget::Nothing,
+            None => BlendTarget::InputCopy,
+        };
         let sizes = if k > 1 { format!("{voxel_size} m and {} m", m.voxel_size_m) } else { format!("{} m", m.voxel_size_m) };
         let stray = scan.skipped.iter().filter(|s| s.is_stray()).count();
         let stray = if stray > 0 { format!("; {stray} stray frames skipped (--keep-stray fuses them)") } else { String::new() };
-        (v, fine, format!("{} ({} frames fused at {sizes}{stray})", a.input.display(), report.frames_used))
+        (v, target, format!("{} ({} frames fused at {sizes}{stray})", a.input.display(), report.frames_used))
     } else {
         if a.up.is_some() {
             anyhow::bail!("--up applies to scan folders; {} was fused with its own up direction", a.input.display());
@@ -117,8 +121,8 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
                 m.voxel_size_m
             );
         }
-        let fine = (!a.raw).then(|| volume.clone());
-        (volume, fine, a.input.display().to_string())
+        let target = if a.raw { BlendTarget::Nothing } else { BlendTarget::InputCopy };
+        (volume, target, a.input.display().to_string())
     };
     let seconds_input = t.elapsed().as_secs_f64();
     let spin = spinner(quiet, "completing");
@@ -139,6 +143,12 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         a.input.display(),
         m.occupancy_logit_threshold
     );
+    // The copy of the input is made now: during the network it would only add to the peak.
+    let mut fine = match target {
+        BlendTarget::Fine(f) => Some(f),
+        BlendTarget::InputCopy => Some(input.clone()),
+        BlendTarget::Nothing => None,
+    };
     let blend = match fine.as_mut() {
         Some(f) => {
             spin.set_message("blending");
@@ -341,4 +351,15 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         write_summary(p, &summary)?;
     }
     Ok(())
+}
+
+/// What the completion is blended into (the volume that is meshed, unless `--raw`).
+enum BlendTarget {
+    /// A fusion of the scan finer than the model's voxels.
+    Fine(TsdfVolume),
+    /// A copy of the input, taken after the network ran (held during it, it would only add to
+    /// the peak memory).
+    InputCopy,
+    /// Nothing (`--raw`: the network's output is meshed).
+    Nothing,
 }
