@@ -206,12 +206,26 @@ impl SceneData {
         let f = |p: [i32; 3]| v.sdf(p);
         let (input, target, lo, hi) = (&self.input, &self.target, self.lo, self.hi);
         out.vs_target.insert(name.into(), distance_metrics(Reference::Scan(target), input, &f, lo, hi, tau));
-        if let Some(g) = &self.gt {
-            let where_observed = distance_metrics(Reference::GroundTruthWhereObserved(g, target), input, &f, lo, hi, tau);
-            out.vs_ground_truth.insert(name.into(), where_observed);
-            out.vs_ground_truth_all.insert(name.into(), distance_metrics(Reference::GroundTruth(g), input, &f, lo, hi, tau));
-        }
+        self.score_against_gt(name, v, tau, out);
         self.score_surface(name, mesh, out);
+    }
+
+    /// The ℓ1 metrics of `v` against the ground truth (both masks), where there is one.
+    fn score_against_gt(&self, name: &str, v: &TsdfVolume, tau: f32, out: &mut SceneEval) {
+        let Some(g) = &self.gt else { return };
+        let f = |p: [i32; 3]| v.sdf(p);
+        let (input, target, lo, hi) = (&self.input, &self.target, self.lo, self.hi);
+        let where_observed = distance_metrics(Reference::GroundTruthWhereObserved(g, target), input, &f, lo, hi, tau);
+        out.vs_ground_truth.insert(name.into(), where_observed);
+        out.vs_ground_truth_all.insert(name.into(), distance_metrics(Reference::GroundTruth(g), input, &f, lo, hi, tau));
+    }
+
+    /// Scores a scan that is itself a reference (the target): everything but the ℓ1 against
+    /// the target, where it would score zero. Its ℓ1 against the GT is what self-supervision
+    /// learns from — the floor a model trained on such targets starts from.
+    fn score_reference(&self, name: &str, v: &TsdfVolume, mesh: &TriMesh, tau: f32, out: &mut SceneEval) {
+        self.score_against_gt(name, v, tau, out);
+        self.score_surface(name, Some(mesh), out);
     }
 
     fn score_surface(&self, name: &str, mesh: Option<&TriMesh>, out: &mut SceneEval) {
@@ -275,7 +289,7 @@ pub fn evaluate_scene(
         let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
         scene.score(&format!("blended-{rule}"), &blended, Some(&mb), tau, &mut out);
     }
-    scene.score_surface("target", Some(mt), &mut out);
+    scene.score_reference("target", &scene.target, mt, tau, &mut out);
     if let Some((p, work)) = poisson {
         let (m, v) = p.run(mi, *scene.input.grid(), tau, scene.lo, scene.hi, work).map_err(|e| scene.err(e))?;
         scene.score("poisson", &v, Some(&m), tau, &mut out);
