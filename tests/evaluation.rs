@@ -219,6 +219,15 @@ fn invention_metrics_have_the_known_values() {
     let a = scan_agreement(&far, &floor, &floor, &target).expect("non-empty");
     assert!((a.contradicted - third).abs() < 1e-9 && (a.unverifiable - third).abs() < 1e-9, "{a:?}");
     assert!(a.kept == 1.0 && (a.area_ratio.expect("target surface") - 3.0).abs() < 1e-6, "{a:?}");
+    // The target is the floor, which the input covers: all of it recovered, nothing beyond the input.
+    assert_eq!((a.target_recovered, a.target_recovered_beyond_input), (1.0, None), "{a:?}");
+    // A target that also saw the plane at 10 voxels: the input's own surface recovers half of it
+    // and none of what lies beyond the input; the three planes recover all of it.
+    let seen = merged(&[floor.clone(), square(0.5, 20)]);
+    let a = scan_agreement(&floor, &floor, &seen, &target).expect("non-empty");
+    assert!((a.target_recovered - 0.5).abs() < 1e-9 && a.target_recovered_beyond_input == Some(0.0), "{a:?}");
+    let a = scan_agreement(&far, &floor, &seen, &target).expect("non-empty");
+    assert_eq!((a.target_recovered, a.target_recovered_beyond_input), (1.0, Some(1.0)), "{a:?}");
     // An output that lost half of the input's floor keeps half of it.
     let half = square(0.0, 10);
     let a = scan_agreement(&half, &floor, &floor, &target).expect("non-empty");
@@ -263,6 +272,7 @@ fn sgnn_eval_writes_tables_and_renders() {
         "Invented surface",
         "completion precision",
         "unverifiable",
+        "target recovered",
         "| blended |",
     ] {
         assert!(md.contains(needle), "summary.md lacks {needle:?}:\n{md}");
@@ -274,6 +284,7 @@ fn sgnn_eval_writes_tables_and_renders() {
         (scene["invention"]["input"]["invented_2"].as_f64(), scene["agreement"]["input"]["kept"].as_f64());
     assert!(input_invented.is_some_and(|v| v < 0.3), "the input scan is mostly true surface: {}", scene["invention"]);
     assert_eq!(input_kept, Some(1.0), "the input keeps all of itself");
+    assert_eq!(scene["agreement"]["target"]["target_recovered"].as_f64(), Some(1.0), "the target recovers all of itself");
     assert!(scene["agreement"]["sgnn"]["unverifiable"].as_f64().is_some_and(|v| (0.0..=1.0).contains(&v)));
     assert!(out.join("renders/scene_0002.png").is_file());
     let o = std::process::Command::new(sgnn).arg("eval").arg("-m").arg(&bundle).arg("-o").arg(&out).output().expect("run");

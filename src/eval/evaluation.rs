@@ -481,16 +481,20 @@ fn agreement_table(scenes: &[&SceneEval]) -> String {
     let mut t = String::from(
         "Agreement with the scans (area-weighted; kept = share of the input's surface within 1 voxel of the output; \
          contradicted = output surface in space the target saw as empty; unverifiable = output surface where the target \
-         observed nothing)\n\n| method | kept | contradicted | unverifiable | output / target area | output area (m²) |\n|---|---|---|---|---|---|\n",
+         observed nothing; target recovered = share of the target's surface within 1 voxel of the output, beyond the input = \
+         the same for the target's surface farther than 1 voxel from the input's)\n\n| method | kept | contradicted | unverifiable | \
+         target recovered | beyond the input | output / target area | output area (m²) |\n|---|---|---|---|---|---|---|---|\n",
     );
     for m in ms {
         let name = table_cell(&m);
         let col = |f: &dyn Fn(&ScanAgreement) -> Option<f64>| mean(scenes.iter().map(|s| s.agreement.get(&m).and_then(f)));
         t.push_str(&format!(
-            "| {name} | {} | {} | {} | {} | {} |\n",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} |\n",
             percent(col(&|a| Some(a.kept))),
             percent(col(&|a| Some(a.contradicted))),
             percent(col(&|a| Some(a.unverifiable))),
+            percent(col(&|a| Some(a.target_recovered))),
+            percent(col(&|a| a.target_recovered_beyond_input)),
             cell(col(&|a| a.area_ratio)),
             cell(col(&|a| Some(a.area_m2))),
         ));

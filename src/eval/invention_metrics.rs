@@ -114,6 +114,16 @@ pub struct ScanAgreement {
     pub area_ratio: Option<f64>,
     /// Output surface area, square metres.
     pub area_m2: f64,
+    /// Share of the target's surface area within 1 voxel of the output surface: what a real pair
+    /// offers in place of "GT surface recovered" (the target is all frames, so what it saw is
+    /// real surface). Absent (0) in summaries written before it existed.
+    #[serde(default)]
+    pub target_recovered: f64,
+    /// Of the target's surface farther than 1 voxel from the input's, the share within 1 voxel
+    /// of the output: how much of what only the other frames saw the completion recovers (the
+    /// input itself scores about 0). `None` if the input's surface covers all of the target's.
+    #[serde(default)]
+    pub target_recovered_beyond_input: Option<f64>,
 }
 
 /// Area-weighted samples of a surface: triangle centroids and areas (metres, m²).
@@ -206,8 +216,10 @@ pub fn invention_metrics(
     })
 }
 
-/// Agreement of `mesh` with the scans (no ground truth): what it keeps of `input_mesh`, and how
-/// much of it the target contradicts or cannot verify. `None` if `mesh` or `input_mesh` is empty.
+/// Agreement of `mesh` with the scans (no ground truth): what it keeps of `input_mesh`, how
+/// much of it the target contradicts or cannot verify, and how much of `target_mesh` it
+/// recovers (all of it, and the part beyond the input's surface). `None` if `mesh` or
+/// `input_mesh` is empty.
 pub fn scan_agreement(mesh: &TriMesh, input_mesh: &TriMesh, target_mesh: &TriMesh, target: &TsdfVolume) -> Option<ScanAgreement> {
     let vs = target.grid().voxel_size;
     let (out, input) = (Samples::of(mesh), Samples::of(input_mesh));
@@ -224,8 +236,16 @@ pub fn scan_agreement(mesh: &TriMesh, input_mesh: &TriMesh, target_mesh: &TriMes
         (0..8)
             .all(|o| target.get([f[0] + (o & 1), f[1] + ((o >> 1) & 1), f[2] + (o >> 2)]).known_state() == KnownState::KnownEmpty)
     };
-    let target_area = Samples::of(target_mesh).total;
+    let target_samples = Samples::of(target_mesh);
+    let target_area = target_samples.total;
+    let near_input = TriangleDistance::new(input_mesh, vs);
+    let to_out: Vec<f64> = target_samples.points.iter().map(|&p| near_out.nearest(p, max)).collect();
+    let beyond: Vec<bool> = target_samples.points.iter().map(|&p| near_input.nearest(p, max) > f64::from(vs)).collect();
+    let beyond_share = target_samples.share(|i| beyond[i]);
+    let recovered_beyond = target_samples.share(|i| beyond[i] && to_out[i] <= f64::from(vs));
     Some(ScanAgreement {
+        target_recovered: target_samples.share(|i| to_out[i] <= f64::from(vs)),
+        target_recovered_beyond_input: (beyond_share > 0.0).then(|| recovered_beyond / beyond_share),
         kept,
         contradicted: out.share(|i| in_empty_cell(out.points[i])),
         unverifiable: out.share(|i| state[i] == KnownState::Unobserved),
