@@ -196,6 +196,10 @@ enum DataCommand {
         /// Delete each scene's rendered scan after fusing it (keeps the TSDFs; about half the disk).
         #[arg(long)]
         no_scan: bool,
+        /// Share of the room's longer side the camera path stays in (0–1]: below 1 the scan
+        /// covers part of the room and its far end lies beyond the 4 m depth range.
+        #[arg(long, default_value_t = 1.0)]
+        coverage: f64,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -620,10 +624,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             resolution,
             ideal_sensor,
             no_scan,
+            coverage,
             output,
         }) => {
             anyhow::ensure!(scenes > 0, "--scenes must be at least 1");
             anyhow::ensure!(frames > 0, "--frames must be at least 1");
+            anyhow::ensure!(coverage > 0.0 && coverage <= 1.0, "--coverage must be in (0, 1] (got {coverage})");
             anyhow::ensure!(density.is_finite() && density >= 0.0, "--density must be a non-negative number");
             let _: FrameSelection = input_frames.parse()?;
             // Training pairs need no colour.
@@ -639,6 +645,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 split,
                 keep_scan: !no_scan,
                 trajectory,
+                coverage,
                 resolution: parse_resolution(&resolution)?,
                 sensor: if ideal_sensor { sgnn::runtime::scene::SensorModel::IDEAL } else { Default::default() },
             };

@@ -140,6 +140,41 @@ fn sgnn_data_generate_is_seeded_and_consistent() {
         .output()
         .expect("run");
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("4:3"));
+    // --coverage: the camera path stays in the first share of the walkable area's longer side
+    // (recomputed here from the scene's recorded seed); the whole room's path goes past it.
+    let eyes_past_bound = |coverage: &str| {
+        let e = dir.0.join(format!("e-{coverage}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_sgnn"))
+            .args(["data", "generate", "--scenes", "1", "--seed", "5", "--frames", "12", "--voxel-size", "0.1"])
+            .args(["--split", "train", "--coverage", coverage, "-o", e.to_str().expect("utf-8")])
+            .output()
+            .expect("run sgnn");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let scene = e.join("train/scene_0000");
+        let meta: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(scene.join("scene.json")).expect("scene.json")).expect("json");
+        let room = sgnn::runtime::scene::RoomDescription::generate(meta["seed"].as_u64().expect("seed"), 1.0);
+        let size = meta["size"].as_array().expect("size");
+        assert!((size[0].as_f64().expect("x") - room.size[0]).abs() < 1e-3, "the room is the one the seed makes");
+        let (lo, hi) = room.walkable();
+        let (axis, lo, hi) = if hi.x - lo.x >= hi.y - lo.y { (0, lo.x, hi.x) } else { (1, lo.y, hi.y) };
+        let bound = lo + 0.4 * (hi - lo);
+        let mut past = 0;
+        for entry in std::fs::read_dir(scene.join("scan/pose")).expect("poses") {
+            let text = std::fs::read_to_string(entry.expect("entry").path()).expect("pose");
+            let row: Vec<f64> =
+                text.lines().nth(axis).expect("row").split_whitespace().map(|v| v.parse().expect("number")).collect();
+            past += usize::from(row[3] > bound + 1e-9);
+        }
+        past
+    };
+    assert_eq!(eyes_past_bound("0.4"), 0, "every camera in the first 40 % of the room");
+    assert!(eyes_past_bound("1") > 0, "the whole room's walk goes past it");
+    let o = Command::new(env!("CARGO_BIN_EXE_sgnn"))
+        .args(["data", "generate", "--coverage", "0", "-o", "/tmp/unused"])
+        .output()
+        .expect("run");
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--coverage"));
     // A preview for the test scene only.
     let png = std::fs::read(a.join("test/scene_0002/preview.png")).expect("test preview");
     assert_eq!(&png[1..4], b"PNG");

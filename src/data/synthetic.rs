@@ -69,6 +69,12 @@ pub struct GenerateOptions {
     /// Keep the rendered scan (`scan/`, about half of a scene's disk space at 4 cm: 30 MB with,
     /// 14–19 MB without) after fusing it. Default true.
     pub keep_scan: bool,
+    /// Share of the walkable area's longer horizontal side, from its low end, that the camera
+    /// path stays in (and looks towards). Below 1 the scan covers part of the room: its far
+    /// end is seen only within the fusion's depth range (4 m) or not at all, as in a real scan
+    /// of part of a larger space, where the floor runs on past what any frame saw. In (0, 1];
+    /// default 1 (the whole room).
+    pub coverage: f64,
 }
 
 impl Default for GenerateOptions {
@@ -85,6 +91,7 @@ impl Default for GenerateOptions {
             keep_scan: true,
             trajectory: "handheld".into(),
             resolution: [320, 240],
+            coverage: 1.0,
         }
     }
 }
@@ -166,6 +173,15 @@ pub fn generate_dataset(
     options: &GenerateOptions,
     progress: &ProgressBar,
 ) -> Result<serde_json::Value, GenerateError> {
+    if !(options.coverage > 0.0 && options.coverage <= 1.0) {
+        return Err(GenerateError::Io {
+            path: out.into(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("coverage must be in (0, 1] (got {})", options.coverage),
+            ),
+        });
+    }
     let selection: FrameSelection = options.input_frames.parse().map_err(|e| GenerateError::Io {
         path: out.into(),
         source: std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("{e}")),
@@ -195,7 +211,14 @@ pub fn generate_dataset(
             cy: (options.resolution[1] as f64 - 1.0) / 2.0,
         };
         let [x, y, z] = room.size;
-        let (lo, hi) = room.walkable();
+        let (lo, mut hi) = room.walkable();
+        if options.coverage < 1.0 {
+            if hi.x - lo.x >= hi.y - lo.y {
+                hi.x = lo.x + options.coverage * (hi.x - lo.x);
+            } else {
+                hi.y = lo.y + options.coverage * (hi.y - lo.y);
+            }
+        }
         let mut rng = SplitMix64::new(seed ^ 0x5CA7);
         let poses = if options.trajectory == "panoramas" {
             let per_station = options.frames.div_ceil(9).max(1);
@@ -232,7 +255,7 @@ pub fn generate_dataset(
         scenes.push(serde_json::json!({
             "name": format!("scene_{i:04}"), "split": split, "seed": seed, "size_m": room.size,
             "furniture": room.furniture.len(), "openings": room.openings.len(), "l_shaped": room.corner.is_some(),
-            "ceiling": room.ceiling, "frames": poses.len(),
+            "ceiling": room.ceiling, "frames": poses.len(), "coverage": options.coverage,
             "input_frames": i_rep.frames_used, "target_voxels": target.stats().fused_voxels,
             "input_voxels": input.stats().fused_voxels, "gt_voxels": gt.stats().fused_voxels,
         }));
