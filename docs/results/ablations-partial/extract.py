@@ -4,7 +4,7 @@ HERE=os.path.dirname(os.path.abspath(__file__))
 R='blended-gap:4|reach:0.5,conf:0.8'
 def mean(x): 
     x=[v for v in x if v is not None]; return st.mean(x) if x else float('nan')
-for r in ['base','partial']:
+for r in ['base','partial','m05p']:
     try:
         s=json.load(open(os.path.join(HERE,f'eval-{r}.json'))); b=json.load(open(os.path.join(HERE,f'blocks-{r}.json')))
     except Exception as e:
