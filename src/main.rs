@@ -567,6 +567,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
             let config: sgnn::train::TrainConfig =
                 serde_json::from_str(&text).with_context(|| format!("{}: not a training configuration", path.display()))?;
+            config.validate().map_err(|what| anyhow::anyhow!("{}: {what}", path.display()))?;
             let metrics = sgnn::train::read_metrics(&run);
             anyhow::ensure!(!metrics.is_empty(), "{}: no metrics", run.join("metrics.jsonl").display());
             sgnn::train::write_curves(&run, &metrics, config.iterations, config.schedule.level_iterations, config.model.levels)

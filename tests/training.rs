@@ -242,12 +242,26 @@ fn sgnn_train_cli_reports_bad_input() {
         ("{not json", "not valid JSON"),
         (r#"{"batch_sise": 2}"#, "not a training configuration"),
         (r#"{"crop": {"dims": [30, 32, 32]}}"#, "multiple of 32"),
+        // Sizes that would wrap a shift or overflow an allocation are refused by name.
+        (r#"{"crop": {"levels": 63}}"#, "levels must be 2..=6"),
+        (r#"{"crop": {"dims": [1048576, 1048576, 1048576]}}"#, "larger than 1024"),
     ] {
         std::fs::write(&cfg, body).expect("config");
         let out = run(&["train", "--config", cfg.to_str().unwrap(), "--data", "x", "-o", "y"]);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && err.contains(expect) && err.contains("c.json"), "{body}: {err}");
     }
+    // A run folder's saved configuration is checked before a model is built from it.
+    let mut saved: serde_json::Value = serde_json::from_slice(&out.stdout).expect("printed config");
+    saved["model"]["levels"] = 1.into();
+    let ckpt = dir.0.join("bad-run/checkpoints/step-0000001");
+    std::fs::create_dir_all(&ckpt).expect("mkdir");
+    std::fs::write(dir.0.join("bad-run/config.json"), saved.to_string()).expect("config");
+    std::fs::write(ckpt.join("model.bpk"), b"not a model").expect("model");
+    let out = run(&["export", ckpt.to_str().unwrap(), "-o", dir.0.join("bad-bundle").to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("config.json") && err.contains("levels must be 2..=6"), "{err}");
+    assert!(!dir.0.join("bad-bundle").exists());
     let out = run(&["train", "--data", dir.0.to_str().unwrap(), "-o", dir.0.join("run").to_str().unwrap()]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("neither a synthetic dataset"), "{err}");
@@ -489,4 +503,22 @@ fn every_validated_model_is_kept_for_choosing_the_shipped_step() {
         assert_eq!(state.step, step);
     }
     assert_eq!(read_metrics(&run).iter().filter(|m| m.kind == "val").count(), 2);
+}
+
+#[test]
+fn a_training_scene_spanning_more_than_the_cell_budget_is_refused_before_allocating() {
+    use sgnn::runtime::fusion::{TsdfVolume, VoxelGrid};
+    use sgnn::runtime::geometry::UpAlignment;
+    // Two voxels at opposite corners of the coordinate range: a few hundred bytes on disk, a
+    // bounding box of ~2^53 cells.
+    let mut v = TsdfVolume::new(VoxelGrid { voxel_size: 0.04, alignment: UpAlignment::NONE }, 3.0);
+    for p in [[-100_000, -100_000, -100_000], [100_000, 100_000, 100_000]] {
+        v.set_fused(p, 1.0, 1.0).expect("in range");
+    }
+    let err = SceneGrid::from_volumes("far", &v, &v, None).err().unwrap_or_default();
+    assert!(err.contains("more than") && err.contains("cells"), "{err}");
+    // A scene inside the budget still loads.
+    let mut near = TsdfVolume::new(*v.grid(), 3.0);
+    near.set_fused([0, 0, 0], 1.0, 1.0).expect("in range");
+    assert!(SceneGrid::from_volumes("near", &near, &near, None).is_ok());
 }

@@ -431,3 +431,25 @@ fn sgnn_infer_complete_votes_over_turns_as_the_library_does_and_rejects_bad_coun
         assert!(!out.exists(), "{bad:?}: no output after a failure");
     }
 }
+
+#[test]
+fn a_manifest_with_a_zero_or_huge_dense_size_multiple_is_rejected_when_loaded() {
+    // Every completion divides by the size multiple: 0 (or a value whose shift by the levels
+    // wraps to 0) must stop at load time with the field named, never reach a division.
+    let scratch = Scratch::new("size-multiple");
+    let src = golden_dir().join("bundle");
+    let text = std::fs::read_to_string(src.join("manifest.json")).expect("golden manifest");
+    let mut m: serde_json::Value = serde_json::from_str(&text).expect("json");
+    assert_eq!(m["dense"]["size_multiple"].as_u64(), Some(4), "the golden bundle's multiple");
+    for bad in [0u64, 65, 1 << 61] {
+        let dir = scratch.path(&format!("b{bad}"));
+        std::fs::create_dir_all(&dir).expect("mkdir");
+        for f in ["dense.onnx", "sparse.safetensors"] {
+            std::fs::copy(src.join(f), dir.join(f)).expect("copy");
+        }
+        m["dense"]["size_multiple"] = bad.into();
+        std::fs::write(dir.join("manifest.json"), serde_json::to_string(&m).expect("json")).expect("write");
+        let err = Bundle::load(&dir).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains("manifest.json") && err.contains("size_multiple"), "{bad}: {err:?}");
+    }
+}

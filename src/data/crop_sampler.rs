@@ -113,15 +113,31 @@ impl Default for CropConfig {
     }
 }
 
+/// Longest crop side, voxels (the paper's crops are 64×64×128).
+pub const MAX_CROP_SIDE: usize = 1024;
+/// Most cells of one crop (a batch holds `batch_size` of them per volume and level).
+pub const MAX_CROP_CELLS: usize = 1 << 24;
+
 impl CropConfig {
-    /// Checks sizes; the message says what is wrong.
+    /// Checks sizes (levels 2..=6, sides positive multiples of `4·2^(levels−1)` up to
+    /// [`MAX_CROP_SIDE`], at most [`MAX_CROP_CELLS`] cells); the message says what is wrong.
     pub fn validate(&self) -> Result<(), String> {
-        if self.levels < 2 {
-            return Err(format!("levels must be at least 2 (got {})", self.levels));
+        if !(2..=6).contains(&self.levels) {
+            return Err(format!("levels must be 2..=6 (got {})", self.levels));
         }
         let m = 4usize << (self.levels - 1);
         if let Some(d) = self.dims.iter().find(|&&d| d == 0 || d % m != 0) {
             return Err(format!("crop size {d} is not a positive multiple of {m} (4 · 2^(levels−1))"));
+        }
+        if let Some(d) = self.dims.iter().find(|&&d| d > MAX_CROP_SIDE) {
+            return Err(format!("crop size {d} is larger than {MAX_CROP_SIDE} voxels"));
+        }
+        let cells: usize = self.dims.iter().product();
+        if cells > MAX_CROP_CELLS {
+            return Err(format!(
+                "a crop of {}×{}×{} has {cells} cells, more than {MAX_CROP_CELLS}",
+                self.dims[0], self.dims[1], self.dims[2]
+            ));
         }
         if !(self.missing_weight.is_finite() && self.missing_weight >= 0.0) {
             return Err(format!("missing_weight must be a non-negative number (got {})", self.missing_weight));

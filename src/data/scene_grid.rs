@@ -10,6 +10,9 @@ use sgnn_runtime::tsdf::{TsdfFileError, read_tsdf};
 const SCALE: f32 = 8192.0;
 /// Stored code of an unobserved voxel.
 const UNOBSERVED: i16 = i16::MIN;
+/// Most cells of a scene's bounding box (2 bytes each, per volume): 2^28 is a 40 × 40 × 10 m
+/// building at 4 cm; a larger box is refused before any memory is taken.
+pub const MAX_SCENE_CELLS: usize = 1 << 28;
 
 /// Why a training scene could not be loaded.
 #[derive(Debug, thiserror::Error)]
@@ -88,6 +91,13 @@ impl SceneGrid {
             return Err("the target volume is empty".into());
         }
         let dims = [0, 1, 2].map(|k| (hi[k] - lo[k]) as usize);
+        let cells = dims.iter().try_fold(1usize, |n, &d| n.checked_mul(d)).filter(|&n| n <= MAX_SCENE_CELLS);
+        if cells.is_none() {
+            return Err(format!(
+                "the target's blocks span {}×{}×{} voxels, more than the {MAX_SCENE_CELLS} cells a training scene may hold",
+                dims[0], dims[1], dims[2]
+            ));
+        }
         let fill = |v: &TsdfVolume| {
             let mut out = vec![UNOBSERVED; dims[0] * dims[1] * dims[2]];
             for b in v.blocks() {

@@ -30,9 +30,10 @@ fn parse_mesh(bytes: &[u8]) -> Result<TriMesh, String> {
         return Err("not an SGNNMESH file".into());
     }
     let (nv, nt) = (rd(8)? as usize, rd(16)? as usize);
-    let need = 24 + nv * 12 + nt * 12;
-    if bytes.len() != need {
-        return Err(format!("{} bytes, expected {need} for {nv} vertices and {nt} triangles", bytes.len()));
+    let need = nv.checked_add(nt).and_then(|n| n.checked_mul(12)).and_then(|n| n.checked_add(24));
+    if need != Some(bytes.len()) {
+        let expected = need.map_or_else(|| "more than any file holds".to_string(), |n| n.to_string());
+        return Err(format!("{} bytes, expected {expected} for {nv} vertices and {nt} triangles", bytes.len()));
     }
     let f = |o: usize| f32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
     let u = |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);

@@ -60,6 +60,7 @@ pub fn load_trained(path: &Path) -> Result<(Sgnn, TrainConfig, CheckpointState, 
     let text = std::fs::read_to_string(&cpath).map_err(io(&cpath))?;
     let config: TrainConfig =
         serde_json::from_str(&text).map_err(|e| invalid(&cpath, format!("not a training configuration: {e}")))?;
+    config.validate().map_err(|what| invalid(&cpath, what))?;
     let spath = ckpt.join("state.json");
     let state: CheckpointState = serde_json::from_slice(&std::fs::read(&spath).map_err(io(&spath))?)
         .map_err(|e| invalid(&spath, format!("malformed: {e}")))?;

@@ -248,11 +248,15 @@ pub fn fnv1a64_hex(bytes: &[u8]) -> String {
 pub const BUNDLE_FILES: [&str; 2] = ["dense.onnx", "sparse.safetensors"];
 /// Most hierarchy levels a bundle may declare.
 pub const MAX_LEVELS: usize = 8;
+/// Largest `dense.size_multiple` a bundle may declare (a dense U-Net that halves twice has 4);
+/// with [`MAX_LEVELS`] the scene's size multiple stays far inside the coordinate range.
+pub const MAX_DENSE_SIZE_MULTIPLE: usize = 64;
 
 impl Manifest {
     /// Parses a manifest's JSON and checks what needs no other file: the format and version, a
     /// finite occupancy threshold, 2 to [`MAX_LEVELS`] levels, and file entries that are the
-    /// format's own plain names ([`BUNDLE_FILES`]), each once. The plan is checked against the
+    /// format's own plain names ([`BUNDLE_FILES`]), each once, and a dense size multiple of 1 to
+    /// [`MAX_DENSE_SIZE_MULTIPLE`]. The plan is checked against the
     /// weights by [`super::Program::compile`].
     pub fn parse(text: &str) -> Result<Manifest, String> {
         let m: Manifest = serde_json::from_str(text).map_err(|e| format!("not a bundle manifest: {e}"))?;
@@ -267,6 +271,12 @@ impl Manifest {
         }
         if !(2..=MAX_LEVELS).contains(&m.levels) {
             return Err(format!("levels {}: a bundle has 2 to {MAX_LEVELS}", m.levels));
+        }
+        if !(1..=MAX_DENSE_SIZE_MULTIPLE).contains(&m.dense.size_multiple) {
+            return Err(format!(
+                "dense.size_multiple {}: a dense stage needs sizes that are multiples of 1 to {MAX_DENSE_SIZE_MULTIPLE}",
+                m.dense.size_multiple
+            ));
         }
         for (i, f) in m.files.iter().enumerate() {
             // Only the format's own files, as plain names inside the folder: never a path.

@@ -38,7 +38,8 @@ pub use free_space::{FREE_SPACE_CHANNELS, FreeSpaceGrid};
 pub use golden::{Golden, GoldenLevel};
 pub use keep_mask::KeepMask;
 pub use manifest::{
-    BUNDLE_FILES, BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, MAX_LEVELS, Manifest, PlanOp, fnv1a64_hex,
+    BUNDLE_FILES, BUNDLE_FORMAT, BUNDLE_VERSION, ConvKind, DenseInterface, FileEntry, MAX_DENSE_SIZE_MULTIPLE, MAX_LEVELS,
+    Manifest, PlanOp, fnv1a64_hex,
 };
 pub use program::Program;
 pub use rotation_ensemble::{TurnEnsemble, VoteStats, complete_turned, turn_volume, turn_voxel};
