@@ -7,8 +7,8 @@ mod scan_pair;
 mod scene_grid;
 mod synthetic;
 
-pub use crop_sampler::{Batch, CropConfig, CropSampler, LevelTargets, MissingRule, Supervision};
+pub use crop_sampler::{Batch, CropConfig, CropSampler, LevelTargets, MAX_CROP_CELLS, MAX_CROP_SIDE, MissingRule, Supervision};
 pub use mesh_scan::{MeshScanOptions, scan_mesh};
 pub use scan_pair::{PairError, PairOptions, PairReport, ScanPair, make_scan_pair};
-pub use scene_grid::{SceneGrid, SceneGridError};
+pub use scene_grid::{MAX_SCENE_CELLS, SceneGrid, SceneGridError};
 pub use synthetic::{GenerateError, GenerateOptions, generate_dataset, split_of, write_preview};
