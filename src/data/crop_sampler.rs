@@ -122,8 +122,8 @@ impl CropConfig {
     /// Checks sizes (levels 2..=6, sides positive multiples of `4·2^(levels−1)` up to
     /// [`MAX_CROP_SIDE`], at most [`MAX_CROP_CELLS`] cells); the message says what is wrong.
     pub fn validate(&self) -> Result<(), String> {
-        if !(2..=6).contains(&self.levels) {
-            return Err(format!("levels must be 2..=6 (got {})", self.levels));
+        if !crate::model::LEVELS.contains(&self.levels) {
+            return Err(format!("levels must be {:?} (got {})", crate::model::LEVELS, self.levels));
         }
         let m = 4usize << (self.levels - 1);
         if let Some(d) = self.dims.iter().find(|&&d| d == 0 || d % m != 0) {

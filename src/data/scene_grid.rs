@@ -91,15 +91,14 @@ impl SceneGrid {
             return Err("the target volume is empty".into());
         }
         let dims = [0, 1, 2].map(|k| (hi[k] - lo[k]) as usize);
-        let cells = dims.iter().try_fold(1usize, |n, &d| n.checked_mul(d)).filter(|&n| n <= MAX_SCENE_CELLS);
-        if cells.is_none() {
+        let Some(cells) = dims.iter().try_fold(1usize, |n, &d| n.checked_mul(d)).filter(|&n| n <= MAX_SCENE_CELLS) else {
             return Err(format!(
                 "the target's blocks span {}×{}×{} voxels, more than the {MAX_SCENE_CELLS} cells a training scene may hold",
                 dims[0], dims[1], dims[2]
             ));
-        }
+        };
         let fill = |v: &TsdfVolume| {
-            let mut out = vec![UNOBSERVED; dims[0] * dims[1] * dims[2]];
+            let mut out = vec![UNOBSERVED; cells];
             for b in v.blocks() {
                 for i in 0..BLOCK_VOXELS {
                     let p = voxel_of(b.coord, i);

@@ -12,4 +12,4 @@ pub use blocks::{Fcn, ResBlock};
 pub use dense_unet::{DenseLayer, DenseOutput, DenseUnet, DenseUnetConfig, DenseUpLayer};
 pub use encoder::{EncoderScale, SparseEncoder};
 pub use refinement::{Refinement, RefinementOutput, SurfacePrediction};
-pub use sgnn::{LevelOutput, Sgnn, SgnnConfig, SgnnInput, SgnnOutput};
+pub use sgnn::{LEVELS, LevelOutput, Sgnn, SgnnConfig, SgnnInput, SgnnOutput};

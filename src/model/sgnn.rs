@@ -13,6 +13,9 @@ use super::{DenseOutput, DenseUnet, DenseUnetConfig, Refinement, SparseEncoder, 
 use crate::export::PlanBuilder;
 use crate::sparse::SparseTensor;
 
+/// The hierarchy levels a network (and its training crops) may have.
+pub const LEVELS: std::ops::RangeInclusive<usize> = 2..=6;
+
 /// The network's configuration. Defaults reproduce the paper's network (643,735 parameters in
 /// the reference count; this implementation also counts the batch-norm affine parameters the
 /// same way).
@@ -69,8 +72,8 @@ impl SgnnConfig {
 
     /// Checks the configuration.
     pub fn validate(&self) -> Result<(), String> {
-        if self.levels < 2 || self.levels > 6 {
-            return Err(format!("levels must be 2..=6 (got {})", self.levels));
+        if !LEVELS.contains(&self.levels) {
+            return Err(format!("levels must be {LEVELS:?} (got {})", self.levels));
         }
         if self.encoder_dim == 0 || self.refine_dim == 0 || self.fcn_scales == 0 || self.dense.c_out == 0 {
             return Err("widths and fcn_scales must be positive".into());
