@@ -214,6 +214,20 @@ fn invention_metrics_have_the_known_values() {
         assert_eq!(m.truth_regions[r].recall_1, Some(recall), "GT region {r}");
     }
     assert!((m.recall_1 - 2.0 * third).abs() < 1e-9, "{m:?}");
+    // The unseen GT by which way it faces: the plane at 20 voxels facing up, and one facing down
+    // (a ceiling) 3 voxels above it, against a prediction of the floor and the up-facing plane.
+    let mut ceiling = square(1.15, 20);
+    ceiling.triangles.iter_mut().for_each(|t| t.swap(1, 2));
+    let gt = merged(&[floor.clone(), square(1.0, 20), ceiling]);
+    let m = invention_metrics(&merged(&[floor.clone(), square(1.0, 20)]), &gt, &floor, &input, &target).expect("non-empty");
+    let facing = m.unseen_truth_facing;
+    assert!((facing[0].area_share - 0.5).abs() < 1e-9 && (facing[1].area_share - 0.5).abs() < 1e-9, "{facing:?}");
+    assert_eq!((facing[0].recall_1, facing[1].recall_1), (Some(1.0), Some(0.0)), "up recovered, down not: {facing:?}");
+    assert_eq!((facing[2].area_share, facing[2].recall_1), (0.0, None), "no unseen wall: {facing:?}");
+    assert_eq!(
+        [[0.0, 0.0, 2.0], [0.0, 0.0, -2.0], [1.0, 0.0, 0.9], [0.0, 0.0, 0.0]].map(sgnn::eval::Facing::of),
+        [sgnn::eval::Facing::Up, sgnn::eval::Facing::Down, sgnn::eval::Facing::Side, sgnn::eval::Facing::Side]
+    );
     // The same surface has no ground truth to check against on a real pair: the target saw the
     // plane at 10 voxels as free (contradicted) and never saw the one at 20 (unverifiable).
     let a = scan_agreement(&far, &floor, &floor, &target).expect("non-empty");

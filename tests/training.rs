@@ -476,6 +476,16 @@ fn the_learning_rate_decays_along_a_half_cosine() {
 }
 
 #[test]
+fn an_absurd_level_schedule_weights_and_plots_without_overflow() {
+    // `level_iterations` comes from a run folder's config.json; `h · level_iterations` once
+    // overflowed for a huge value (`sgnn curves` on such a folder panicked in a debug build).
+    let huge = ScheduleConfig { level_iterations: usize::MAX / 2, fade: 100, surface_weight: 1.0 };
+    assert_eq!(huge.weights(10, 3), vec![1.0, 0.0, 0.0, 0.0], "levels past the first never enter");
+    let png = sgnn::train::render_curves(&[], 1000, usize::MAX / 2, 6);
+    assert!(png.starts_with(b"\x89PNG"), "a plot without the level ticks");
+}
+
+#[test]
 fn every_validated_model_is_kept_for_choosing_the_shipped_step() {
     let dir = Scratch(std::env::temp_dir().join(format!("sgnn-test-{}-validated", std::process::id())));
     let config = TrainConfig { validate_every: 4, validation_crops: 2, checkpoint_every: 4, ..tiny() };

@@ -456,9 +456,9 @@ fn recovery_table(scenes: &[&SceneEval]) -> String {
         share(1),
         share(2)
     );
-    for m in ms {
-        let name = table_cell(&m);
-        let col = |f: &dyn Fn(&InventionMetrics) -> Option<f64>| mean(scenes.iter().map(|s| s.invention.get(&m).and_then(f)));
+    for m in &ms {
+        let name = table_cell(m);
+        let col = |f: &dyn Fn(&InventionMetrics) -> Option<f64>| mean(scenes.iter().map(|s| s.invention.get(m).and_then(f)));
         let region = |r: usize| cell(col(&|i| i.truth_regions[r].recall_1));
         t.push_str(&format!(
             "| {name} | {} | {} | {} | {} |\n",
@@ -467,6 +467,33 @@ fn recovery_table(scenes: &[&SceneEval]) -> String {
             region(1),
             region(2)
         ));
+    }
+    t.push('\n');
+    t.push_str(&unseen_facing_table(scenes, &ms));
+    t
+}
+
+/// The GT surface neither scan saw, by which way it faces: what of the ceilings, floors and
+/// walls no camera looked at a method brings back. Left out for summaries without the split.
+fn unseen_facing_table(scenes: &[&SceneEval], ms: &[String]) -> String {
+    let any = scenes.iter().any(|s| s.invention.values().any(|i| i.unseen_truth_facing.iter().any(|r| r.area_share > 0.0)));
+    if !any {
+        return String::new();
+    }
+    let share =
+        |f: usize| percent(mean(scenes.iter().map(|s| s.invention.values().next().map(|i| i.unseen_truth_facing[f].area_share))));
+    let mut t = format!(
+        "GT surface neither scan observed, recovered (≤ 1 voxel) by which way it faces (outward normal more than 45° \
+         up or down, else sideways; its area shares: up {}, down {}, sideways {})\n\n\
+         | method | facing up (floors, tops) | facing down (ceilings, undersides) | sideways (walls, sides) |\n|---|---|---|---|\n",
+        share(0),
+        share(1),
+        share(2)
+    );
+    for m in ms {
+        let col =
+            |f: usize| cell(mean(scenes.iter().map(|s| s.invention.get(m).and_then(|i| i.unseen_truth_facing[f].recall_1))));
+        t.push_str(&format!("| {} | {} | {} | {} |\n", table_cell(m), col(0), col(1), col(2)));
     }
     t.push('\n');
     t

@@ -44,6 +44,32 @@ impl Region {
     }
 }
 
+/// Which way a piece of surface faces, by its outward normal (towards free space; z up): more
+/// than 45° from the horizontal up or down, else sideways.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Facing {
+    /// Facing up: floors, table and furniture tops.
+    Up = 0,
+    /// Facing down: ceilings, the undersides of tables and shelves.
+    Down = 1,
+    /// Facing sideways: walls and the sides of furniture.
+    Side = 2,
+}
+
+impl Facing {
+    /// The facing of a (not necessarily unit) outward normal; a degenerate one faces sideways.
+    pub fn of(n: [f64; 3]) -> Facing {
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if len > 0.0 && n[2] >= std::f64::consts::FRAC_1_SQRT_2 * len {
+            Facing::Up
+        } else if len > 0.0 && n[2] <= -std::f64::consts::FRAC_1_SQRT_2 * len {
+            Facing::Down
+        } else {
+            Facing::Side
+        }
+    }
+}
+
 /// Per region of the predicted surface: its share of the predicted area and how much of it is
 /// near the true surface.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -97,6 +123,12 @@ pub struct InventionMetrics {
     /// before it existed.
     #[serde(default)]
     pub truth_regions: [RegionRecall; 3],
+    /// The GT surface neither scan observed (region `neither` of [`Self::truth_regions`]) split by
+    /// which way it faces ([`Facing`]: up, down, sideways): each part's share of that unseen
+    /// area and its recall at 1 voxel. Where the true surface no camera saw is, and which of it a
+    /// method brings back. Absent in summaries written before it existed.
+    #[serde(default)]
+    pub unseen_truth_facing: [RegionRecall; 3],
 }
 
 /// Agreement of a completed surface with the scans, without ground truth (real pairs).
@@ -201,6 +233,16 @@ pub fn invention_metrics(
         let recall_1 = (area_share > 0.0).then(|| truth.share(|i| truth_region[i] == r && gt_to_pred[i] <= 1.0) / area_share);
         RegionRecall { area_share, recall_1 }
     });
+    let unseen: Vec<bool> = truth_region.iter().map(|&r| r == Region::Neither).collect();
+    let facing: Vec<Facing> = (0..gt.triangles.len()).map(|t| Facing::of(gt.face_normal(t))).collect();
+    let unseen_area = truth.share(|i| unseen[i]);
+    let unseen_truth_facing = [Facing::Up, Facing::Down, Facing::Side].map(|f| {
+        let part = |i: usize| unseen[i] && facing[i] == f;
+        let area = truth.share(part);
+        let area_share = if unseen_area > 0.0 { area / unseen_area } else { 0.0 };
+        let recall_1 = (area > 0.0).then(|| truth.share(|i| part(i) && gt_to_pred[i] <= 1.0) / area);
+        RegionRecall { area_share, recall_1 }
+    });
     Some(InventionMetrics {
         area_m2: pred.total,
         invented_1,
@@ -213,6 +255,7 @@ pub fn invention_metrics(
         completion_precision,
         regions,
         truth_regions,
+        unseen_truth_facing,
     })
 }
 

@@ -12,7 +12,7 @@ pub use calibration::{CalibrateError, Calibration, Objective, ThresholdResult, c
 pub use distance_metrics::{DistanceMetrics, Reference, distance_metrics, unsigned_distance};
 pub use evaluation::{Completer, EvalError, SceneData, SceneEval, evaluate_scene, summary_table};
 pub use invention_metrics::{
-    InventionMetrics, Region, RegionRecall, RegionShare, ScanAgreement, invention_metrics, scan_agreement,
+    Facing, InventionMetrics, Region, RegionRecall, RegionShare, ScanAgreement, invention_metrics, scan_agreement,
 };
 pub use poisson_baseline::PoissonBaseline;
 pub use surface_metrics::{MAX_DISTANCE_VOXELS, SurfaceMetrics, surface_metrics};

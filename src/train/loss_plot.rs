@@ -84,7 +84,7 @@ pub fn render_curves(metrics: &[MetricsLine], total: usize, level_iterations: us
         c.text(p.x0, tick_y, "0", 1, grey, false);
         c.text(p.x1, tick_y, &total.to_string(), 1, grey, true);
         for h in 1..=levels {
-            let step = h * level_iterations;
+            let step = h.saturating_mul(level_iterations);
             let x = p.at(step as f64 / total, 0.0).0;
             if x < p.x1 - 30.0 {
                 c.line((x, p.y0), (x, p.y1), [210, 210, 210]);

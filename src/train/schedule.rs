@@ -32,7 +32,7 @@ impl ScheduleConfig {
                 if h == 0 {
                     return 1.0;
                 }
-                let full = h * self.level_iterations;
+                let full = h.saturating_mul(self.level_iterations);
                 let start = full.saturating_sub(self.fade);
                 if iter >= full {
                     scale
