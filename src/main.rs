@@ -200,6 +200,11 @@ enum DataCommand {
         /// covers part of the room and its far end lies beyond the 4 m depth range.
         #[arg(long, default_value_t = 1.0)]
         coverage: f64,
+        /// Share of the handheld walk's frames that look up at the upper walls and the ceiling's
+        /// edge (0–1); the others look at 0.3–1.2 m above the floor, so at 0 no frame sees a
+        /// ceiling.
+        #[arg(long, default_value_t = 0.0)]
+        look_up: f64,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -626,11 +631,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             ideal_sensor,
             no_scan,
             coverage,
+            look_up,
             output,
         }) => {
             anyhow::ensure!(scenes > 0, "--scenes must be at least 1");
             anyhow::ensure!(frames > 0, "--frames must be at least 1");
             anyhow::ensure!(coverage > 0.0 && coverage <= 1.0, "--coverage must be in (0, 1] (got {coverage})");
+            anyhow::ensure!((0.0..=1.0).contains(&look_up), "--look-up must be in [0, 1] (got {look_up})");
             anyhow::ensure!(density.is_finite() && density >= 0.0, "--density must be a non-negative number");
             let _: FrameSelection = input_frames.parse()?;
             // Training pairs need no colour.
@@ -647,6 +654,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 keep_scan: !no_scan,
                 trajectory,
                 coverage,
+                look_up,
                 resolution: parse_resolution(&resolution)?,
                 sensor: if ideal_sensor { sgnn::runtime::scene::SensorModel::IDEAL } else { Default::default() },
             };

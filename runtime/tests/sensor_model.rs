@@ -3,7 +3,7 @@
 //! depths, reproducible from a seed, range limits, grazing-angle and discontinuity dropout.
 
 use sgnn_runtime::SplitMix64;
-use sgnn_runtime::geometry::Vec3;
+use sgnn_runtime::geometry::{CameraToWorld, Vec3};
 use sgnn_runtime::scene::{AnalyticScene, SensorModel, Shape};
 
 use crate::support::{camera, look};
@@ -175,5 +175,28 @@ fn trajectories_stay_in_the_room_and_see_it() {
         let depth = scene.render_depth(&k, p, 10.0);
         let seen = depth.depth.iter().filter(|&&d| d > 0.4 && d < 4.0).count();
         assert!(seen as f64 > 0.8 * depth.depth.len() as f64, "{c:?}: only {seen} pixels in range");
+    }
+}
+
+/// A walk with a share of its frames looking up walks the same path (the same camera centres),
+/// and only that share of its frames look above the eye: the plain walk never does (its targets
+/// are 0.3–1.2 m above the floor, below every eye), so no plain frame sees the ceiling.
+#[test]
+fn a_share_of_the_walk_looks_up_at_the_upper_walls() {
+    use sgnn_runtime::scene::TrajectoryConfig;
+    let (lo, hi) = (Vec3::new(-2.0, -1.5, 0.0), Vec3::new(2.5, 1.5, 2.6));
+    // The viewing direction: the camera's optical axis (+z of the camera) in the world.
+    let up_tilt = |p: &CameraToWorld| (p.0.apply(Vec3::new(0.0, 0.0, 1.0)) - p.centre()).z;
+    let plain = TrajectoryConfig::default().handheld(lo, hi, 400, &mut SplitMix64::new(9));
+    assert!(plain.iter().all(|p| up_tilt(p) < 0.0), "the plain walk looks down");
+    for share in [0.25, 1.0] {
+        let walk = TrajectoryConfig { look_up_share: share, ..Default::default() }.handheld(lo, hi, 400, &mut SplitMix64::new(9));
+        assert_eq!(walk.len(), plain.len());
+        for (a, b) in walk.iter().zip(&plain) {
+            assert!((a.centre() - b.centre()).norm() < 1e-12, "the same path at share {share}");
+        }
+        // Targets from 1.5 m to the 2.6 m top, eyes at 1.2–1.7 m: most look-up frames look above the eye.
+        let above = walk.iter().filter(|p| up_tilt(p) > 0.0).count() as f64 / walk.len() as f64;
+        assert!(above > 0.6 * share && above <= share + 0.06, "share {share}: {above} of the frames look up");
     }
 }

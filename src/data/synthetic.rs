@@ -75,6 +75,11 @@ pub struct GenerateOptions {
     /// of part of a larger space, where the floor runs on past what any frame saw. In (0, 1];
     /// default 1 (the whole room).
     pub coverage: f64,
+    /// Share of a handheld walk's frames that look up at the upper walls and the ceiling's edge
+    /// (`TrajectoryConfig::look_up_share`); the rest look at 0.3–1.2 m above the floor. In
+    /// [0, 1]; default 0 (every frame looks down: the test rooms' walk, which never sees a
+    /// ceiling).
+    pub look_up: f64,
 }
 
 impl Default for GenerateOptions {
@@ -92,6 +97,7 @@ impl Default for GenerateOptions {
             trajectory: "handheld".into(),
             resolution: [320, 240],
             coverage: 1.0,
+            look_up: 0.0,
         }
     }
 }
@@ -182,6 +188,15 @@ pub fn generate_dataset(
             ),
         });
     }
+    if !(0.0..=1.0).contains(&options.look_up) {
+        return Err(GenerateError::Io {
+            path: out.into(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("the share of frames looking up must be in [0, 1] (got {})", options.look_up),
+            ),
+        });
+    }
     let selection: FrameSelection = options.input_frames.parse().map_err(|e| GenerateError::Io {
         path: out.into(),
         source: std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("{e}")),
@@ -224,7 +239,7 @@ pub fn generate_dataset(
             let per_station = options.frames.div_ceil(9).max(1);
             TrajectoryConfig::default().panoramas(lo, hi, 3, per_station, &mut rng)
         } else {
-            TrajectoryConfig::default().handheld(lo, hi, options.frames, &mut rng)
+            TrajectoryConfig { look_up_share: options.look_up, ..Default::default() }.handheld(lo, hi, options.frames, &mut rng)
         };
         let scan_dir = dir.join("scan");
         let reach = 2.0 * (x + y + z);
@@ -255,7 +270,7 @@ pub fn generate_dataset(
         scenes.push(serde_json::json!({
             "name": format!("scene_{i:04}"), "split": split, "seed": seed, "size_m": room.size,
             "furniture": room.furniture.len(), "openings": room.openings.len(), "l_shaped": room.corner.is_some(),
-            "ceiling": room.ceiling, "frames": poses.len(), "coverage": options.coverage,
+            "ceiling": room.ceiling, "frames": poses.len(), "coverage": options.coverage, "look_up": options.look_up,
             "input_frames": i_rep.frames_used, "target_voxels": target.stats().fused_voxels,
             "input_voxels": input.stats().fused_voxels, "gt_voxels": gt.stats().fused_voxels,
         }));

@@ -13,11 +13,18 @@ pub struct TrajectoryConfig {
     pub max_height: f64,
     /// Distance kept from the walls, metres. Default 0.5.
     pub wall_margin: f64,
+    /// Share of the handheld walk's frames that look up, at a point on the walls' side between
+    /// 1.5 m above the floor and the top of the room's free box (the upper walls and the
+    /// ceiling beside them), as a person scanning a room does now and then; the others look at
+    /// 0.3–1.2 m. In [0, 1]; default 0 (no frame looks up: the walk of every dataset generated
+    /// before it existed, frame for frame).
+    #[serde(default)]
+    pub look_up_share: f64,
 }
 
 impl Default for TrajectoryConfig {
     fn default() -> Self {
-        TrajectoryConfig { min_height: 1.2, max_height: 1.7, wall_margin: 0.5 }
+        TrajectoryConfig { min_height: 1.2, max_height: 1.7, wall_margin: 0.5, look_up_share: 0.0 }
     }
 }
 
@@ -39,7 +46,8 @@ impl TrajectoryConfig {
     }
 
     /// A handheld walk of `n` frames: a smooth closed loop around the room at a slowly varying
-    /// height, looking outward at the walls and down at the furniture, with a little jitter.
+    /// height, looking outward at the walls and down at the furniture, with a little jitter;
+    /// [`Self::look_up_share`] of the frames look up at the upper walls instead.
     pub fn handheld(&self, lo: Vec3, hi: Vec3, n: usize, rng: &mut SplitMix64) -> Vec<CameraToWorld> {
         let (blo, bhi) = self.bounds(lo, hi);
         let (cx, cy) = ((blo.x + bhi.x) / 2.0, (blo.y + bhi.y) / 2.0);
@@ -51,12 +59,16 @@ impl TrajectoryConfig {
                 let a = phase + i as f64 / n.max(1) as f64 * std::f64::consts::TAU;
                 let h = lerp(blo.z, bhi.z, 0.5 + 0.5 * (wobble * a).sin());
                 let eye = Vec3::new(cx + rx * a.cos(), cy + ry * a.sin(), h);
-                // Look ahead-and-outward at a point on the walls' side, 0.3–1.2 m above the floor.
+                // Look ahead-and-outward at a point on the walls' side, 0.3–1.2 m above the floor
+                // (or, for a frame that looks up, from 1.5 m to the top of the room). No draw
+                // decides "up" at share 0, so such walks repeat the earlier ones exactly.
                 let look_a = a + 0.5 + 0.3 * (rng.unit_f64() - 0.5);
+                let up = self.look_up_share > 0.0 && rng.unit_f64() < self.look_up_share;
+                let (z0, z1) = if up { (1.5f64.min(hi.z - lo.z), hi.z - lo.z) } else { (0.3, 1.2) };
                 let target = Vec3::new(
                     lerp(cx, if look_a.cos() > 0.0 { hi.x } else { lo.x }, look_a.cos().abs()),
                     lerp(cy, if look_a.sin() > 0.0 { hi.y } else { lo.y }, look_a.sin().abs()),
-                    lo.z + lerp(0.3, 1.2, rng.unit_f64()),
+                    lo.z + lerp(z0, z1, rng.unit_f64()),
                 );
                 CameraToWorld::look_at(eye, target, Vec3::Z)
             })
