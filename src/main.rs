@@ -107,7 +107,7 @@ enum Command {
         #[arg(long, requires = "model", allow_negative_numbers = true)]
         occupancy_threshold: Option<f32>,
         /// Also score the model under a completion rule of `sgnn-infer complete --keep`
-        /// (`gap:M` or `reach:M`; methods `sgnn-RULE` and `blended-RULE`); repeatable.
+        /// (e.g. `gap:M`, `reach:M`, `rise:M`; methods `sgnn-RULE` and `blended-RULE`); repeatable.
         #[arg(long, value_parser = parse_rule)]
         rule: Vec<sgnn::runtime::bundle::CompletionRule>,
         /// Complete every scene at this many quarter turns about the up axis (1–4) and keep the
@@ -298,7 +298,9 @@ fn split_scenes(data: &std::path::Path, split: &str) -> anyhow::Result<Vec<PathB
 fn parse_rule(text: &str) -> Result<sgnn::runtime::bundle::CompletionRule, String> {
     match sgnn::runtime::bundle::CompletionRule::parse(text) {
         Ok(Some(rule)) => Ok(rule),
-        Ok(None) => Err("`all` is the model itself (always scored as `sgnn`); give gap:M or reach:M".into()),
+        Ok(None) => {
+            Err("`all` is the model itself (always scored as `sgnn`); give a rule such as gap:M, reach:M or rise:M".into())
+        }
         Err(e) => Err(e.to_string()),
     }
 }

@@ -19,6 +19,13 @@
 //!   not reachable, since every line from it to the room crosses the surface; an unseen room
 //!   corner or the floor under a table is.
 //!
+//! - **rise** (`rise:M`): the voxel is kept if straight below it (along −z, the grid's down)
+//!   the first voxel the input holds is near a surface, at most `M` away, nothing observed in
+//!   between: it continues upwards a surface the cameras saw, as a wall seen only up to eye
+//!   height continues to the ceiling. Seen free space or the band behind a surface below it ends
+//!   the test, so a shell above the band behind a wall, a ceiling sheet over seen air or a floor
+//!   past the walls is not kept; neither is a horizontal surface, but for its edge above a wall.
+//!
 //! - **conf** (`conf:P`): the voxel is kept if the network's occupancy probability there (the
 //!   sigmoid of the finest level's logit) is at least `P`: the learnt prior's own certainty, for
 //!   completions no line of observations bridges (a ceiling above walls seen only low down).
@@ -81,7 +88,7 @@ pub const MAX_RULE_VOXELS: f32 = 4096.0;
 pub enum CompletionRuleError {
     /// The text is not a rule.
     #[error(
-        "expected `all`, or terms joined by `|` (pass any), each of `gap:METRES`, `reach:METRES`, `conf:PROBABILITY` (0 < P < 1) joined by `,` (pass all), got `{0}`"
+        "expected `all`, or terms joined by `|` (pass any), each of `gap:METRES`, `reach:METRES`, `rise:METRES`, `conf:PROBABILITY` (0 < P < 1) joined by `,` (pass all), got `{0}`"
     )]
     Parse(String),
     /// A `conf` test without the network's probabilities.
@@ -107,23 +114,27 @@ pub struct RuleStats {
     pub removed: usize,
 }
 
-/// The two geometric tests a rule may combine (see the module documentation).
+/// The geometric tests a rule may combine (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RuleKind {
     /// Between two observations at most the distance apart along a line.
     Gap,
     /// Within the distance of seen free space along a half-line through unobserved voxels.
     Reach,
+    /// Within the distance straight above an observed surface, through unobserved voxels.
+    Rise,
 }
 
 /// One alternative of a rule: the tests a voxel must all pass (distances in metres), written
-/// `gap:M,reach:R,conf:P` (any of them may be left out, not all).
+/// `gap:M,reach:R,rise:U,conf:P` (any of them may be left out, not all).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RuleTerm {
     /// The gap test's distance, metres.
     pub gap_m: Option<f32>,
     /// The reach test's distance, metres.
     pub reach_m: Option<f32>,
+    /// The rise test's distance, metres.
+    pub rise_m: Option<f32>,
     /// The conf test's least occupancy probability (0 < P < 1).
     pub conf: Option<f32>,
 }
@@ -132,7 +143,7 @@ impl RuleTerm {
     /// The geometric tests with their distances in voxels of `voxel_size` metres, checked.
     fn tests(&self, voxel_size: f32) -> Result<Vec<(RuleKind, f32)>, CompletionRuleError> {
         let mut tests = Vec::new();
-        for (kind, m) in [(RuleKind::Gap, self.gap_m), (RuleKind::Reach, self.reach_m)] {
+        for (kind, m) in [(RuleKind::Gap, self.gap_m), (RuleKind::Reach, self.reach_m), (RuleKind::Rise, self.rise_m)] {
             let Some(m) = m else { continue };
             let v = m / voxel_size;
             if !(v.is_finite() && (1.0..=MAX_RULE_VOXELS).contains(&v)) {
@@ -160,7 +171,7 @@ impl std::fmt::Display for CompletionRule {
             .terms
             .iter()
             .map(|t| {
-                let parts: Vec<String> = [("gap", t.gap_m), ("reach", t.reach_m), ("conf", t.conf)]
+                let parts: Vec<String> = [("gap", t.gap_m), ("reach", t.reach_m), ("rise", t.rise_m), ("conf", t.conf)]
                     .iter()
                     .filter_map(|(k, m)| m.map(|m| format!("{k}:{m}")))
                     .collect();
@@ -177,11 +188,12 @@ impl CompletionRule {
         let term = match kind {
             RuleKind::Gap => RuleTerm { gap_m: Some(metres), ..Default::default() },
             RuleKind::Reach => RuleTerm { reach_m: Some(metres), ..Default::default() },
+            RuleKind::Rise => RuleTerm { rise_m: Some(metres), ..Default::default() },
         };
         CompletionRule { terms: vec![term] }
     }
 
-    /// Parses terms joined by `|` (pass any), each `gap:M`, `reach:M` (metres) and `conf:P` (a
+    /// Parses terms joined by `|` (pass any), each `gap:M`, `reach:M`, `rise:M` (metres) and `conf:P` (a
     /// probability) joined by `,` (pass all), each test at most once per term; `all` (no rule)
     /// is `None`.
     pub fn parse(text: &str) -> Result<Option<CompletionRule>, CompletionRuleError> {
@@ -201,6 +213,7 @@ impl CompletionRule {
                 let slot = match k {
                     "gap" => &mut term.gap_m,
                     "reach" => &mut term.reach_m,
+                    "rise" => &mut term.rise_m,
                     "conf" => &mut term.conf,
                     _ => return Err(bad()),
                 };
@@ -230,7 +243,7 @@ impl CompletionRule {
     /// skip the rest ([`CompletionRule::region`]): every term has a geometric test (a term of
     /// `conf` alone can keep any voxel).
     pub fn prunes(&self) -> bool {
-        self.terms.iter().all(|t| t.gap_m.is_some() || t.reach_m.is_some())
+        self.terms.iter().all(|t| t.gap_m.is_some() || t.reach_m.is_some() || t.rise_m.is_some())
     }
 
     /// The region this rule keeps over the box of `dims` voxels from `lo` (x fastest): every
@@ -406,6 +419,8 @@ fn passes(terms: &[Vec<(RuleKind, f32)>], states: &[u8], grid: &BoxGrid) -> Vec<
                         (RuleKind::Gap, false) => bridged::<u16>(states, grid, limit),
                         (RuleKind::Reach, true) => reachable::<u8>(states, grid, limit),
                         (RuleKind::Reach, false) => reachable::<u16>(states, grid, limit),
+                        (RuleKind::Rise, true) => risen::<u8>(states, grid, limit),
+                        (RuleKind::Rise, false) => risen::<u16>(states, grid, limit),
                     };
                     swept.push((key, pass));
                     swept.len() - 1
@@ -623,6 +638,28 @@ fn reachable<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<boo
     })
 }
 
+/// Per voxel of `grid`: continuing an observed surface upwards (or observed) under the rise
+/// rule. One line, along z (the grid's up), swept upwards.
+fn risen<R: RunLength>(states: &[u8], grid: &BoxGrid, limit: f32) -> Vec<bool> {
+    const UP: [i32; 3] = [0, 0, 1];
+    let mut kept: Vec<bool> = states.iter().map(|&s| s != UNOBSERVED).collect();
+    let mut runs = vec![R::OPEN; states.len()];
+    let cap = max_steps(limit, UP);
+    // Steps up through unobserved voxels from a surface; OPEN above free space, the band behind
+    // a surface, or past the cap.
+    let step = |s: u8, prev: Option<R>| match (s, prev) {
+        (SURFACE, _) => R::of(0),
+        (UNOBSERVED, Some(p)) if p.steps() < cap => R::of(p.steps() + 1),
+        _ => R::OPEN,
+    };
+    sweep(grid, UP, true, &mut runs, step, states, |start, row| {
+        for (k, &r) in kept[start..start + row.len()].iter_mut().zip(row) {
+            *k |= r != R::OPEN;
+        }
+    });
+    kept
+}
+
 /// A rule's geometric tests swept over a box of voxels, per term ([`CompletionRule::swept`]).
 #[derive(Debug)]
 pub struct RuleRegion {
@@ -791,6 +828,12 @@ mod tests {
                                 .iter()
                                 .flatten()
                                 .any(|&(n, x)| x.known_state() == KnownState::KnownEmpty && n <= cap),
+                            // Only straight down.
+                            RuleKind::Rise => {
+                                d == [0, 0, 1]
+                                    && walk(v, d, -1, &held)
+                                        .is_some_and(|(n, x)| x.known_state() == KnownState::NearSurface && n <= cap)
+                            }
                         }
                     })
                 };
@@ -798,6 +841,7 @@ mod tests {
                     || rule.terms.iter().any(|t| {
                         t.gap_m.is_none_or(|m| passes(RuleKind::Gap, m / vs))
                             && t.reach_m.is_none_or(|m| passes(RuleKind::Reach, m / vs))
+                            && t.rise_m.is_none_or(|m| passes(RuleKind::Rise, m / vs))
                             && t.conf.is_none_or(|p| probability.get(&v).is_some_and(|&q| q >= p))
                     })
             })
@@ -828,7 +872,7 @@ mod tests {
     #[test]
     fn sweeps_match_the_voxel_by_voxel_walk() {
         let mut rng = crate::rng::SplitMix64::new(7);
-        let (mut removed, mut kept_unobserved) = ([0; 8], [0; 8]);
+        let (mut removed, mut kept_unobserved) = ([0; 10], [0; 10]);
         for case in 0..16 {
             let (mut input, mut pred) = (volume(), volume());
             let size = 6 + (case % 5) as i32 * 3;
@@ -868,7 +912,10 @@ mod tests {
             let gap_and_conf = CompletionRule { terms: vec![RuleTerm { conf: Some(0.3), ..g.terms[0] }] };
             // Bridged, or reachable and likely.
             let mixed = CompletionRule { terms: vec![g.terms[0], RuleTerm { conf: Some(0.5), ..r.terms[0] }] };
-            let rules = [g, r, both, either, CompletionRule { terms: vec![conf] }, gap_or_conf, gap_and_conf, mixed];
+            let up = rule(RuleKind::Rise, 1.5 + case as f32 * 0.6);
+            let gap_or_up = CompletionRule { terms: vec![g.terms[0], RuleTerm { conf: Some(0.4), ..up.terms[0] }] };
+            let rules =
+                [g, r, both, either, CompletionRule { terms: vec![conf] }, gap_or_conf, gap_and_conf, mixed, up, gap_or_up];
             // The predicted voxels' box, and one 2 voxels wider on every side.
             let box_of = |pad: i32| {
                 let (lo, hi) = pred.observed_voxels().iter().fold(([i32::MAX; 3], [i32::MIN; 3]), |(lo, hi), v| {
@@ -908,7 +955,11 @@ mod tests {
             }
             // Limits of 255 steps and more sweep with `u16` run lengths instead of `u8`.
             let long = CompletionRule {
-                terms: vec![rule(RuleKind::Gap, 300.0 + case as f32).terms[0], rule(RuleKind::Reach, 256.0).terms[0]],
+                terms: vec![
+                    rule(RuleKind::Gap, 300.0 + case as f32).terms[0],
+                    rule(RuleKind::Reach, 256.0).terms[0],
+                    rule(RuleKind::Rise, 270.0).terms[0],
+                ],
             };
             let (kept, _) = long.apply(&pred, &input, &Default::default()).unwrap();
             assert_eq!(kept.observed_voxels(), reference(&long, &pred, &input), "case {case} {long}");
@@ -981,6 +1032,64 @@ mod tests {
         assert_eq!(short.removed, 8 * 20 + 36);
     }
 
+    /// A wall at x = 20 observed up to z = 9 (its band behind at x = 21, seen air in front of it
+    /// over x in 10..20, z in 1..10); the prediction continues the wall and its band to z = 29, puts
+    /// a ceiling at z = 30 over x in 10..=20 and a floor past the wall over x in 23..31.
+    fn wall_scene() -> (TsdfVolume, TsdfVolume) {
+        let (mut input, mut pred) = (volume(), volume());
+        for y in 0..6 {
+            for z in 0..30 {
+                for (x, s) in [(20, 0.0), (21, -1.5)] {
+                    pred.set_fused([x, y, z], 0.0, 1.0).unwrap();
+                    if z < 10 {
+                        input.set_fused([x, y, z], s, 1.0).unwrap();
+                    }
+                }
+            }
+            for x in 10..20 {
+                for z in 1..10 {
+                    input.set_fused([x, y, z], 3.0, 1.0).unwrap();
+                }
+            }
+            for x in 10..=20 {
+                pred.set_fused([x, y, 30], 0.0, 1.0).unwrap();
+            }
+            for x in 23..31 {
+                pred.set_fused([x, y, 0], 0.0, 1.0).unwrap();
+            }
+        }
+        (input, pred)
+    }
+
+    #[test]
+    fn a_wall_seen_low_rises_to_the_ceiling_and_nothing_past_it_does() {
+        let (input, pred) = wall_scene();
+        // Unobserved: the wall and its band above z = 9 (2 × 20 × 6), the ceiling, the floor.
+        let unobserved = 2 * 20 * 6 + 11 * 6 + 8 * 6;
+        let up = rule(RuleKind::Rise, 25.0);
+        let (kept, stats) = up.apply(&pred, &input, &Default::default()).unwrap();
+        assert_eq!(kept.observed_voxels(), reference(&up, &pred, &input));
+        // Kept: the wall to z = 29 and its top under the ceiling (21 steps above the surface at
+        // z = 9); the band behind rises from what is behind a surface, the ceiling from seen air.
+        assert_eq!((stats.unobserved_predicted, stats.removed), (unobserved, unobserved - 20 * 6 - 6));
+        assert!(kept.sdf([20, 3, 29]).is_some() && kept.sdf([20, 3, 30]).is_some());
+        assert!(kept.sdf([21, 3, 12]).is_none() && kept.sdf([15, 3, 30]).is_none() && kept.sdf([25, 3, 0]).is_none());
+        // Within 10 voxels: the wall to z = 19.
+        let (kept, stats) = rule(RuleKind::Rise, 10.0).apply(&pred, &input, &Default::default()).unwrap();
+        assert_eq!(stats.removed, unobserved - 10 * 6);
+        assert!(kept.sdf([20, 3, 19]).is_some() && kept.sdf([20, 3, 20]).is_none());
+        // The gap and reach rules keep nothing of the wall's top 5 voxels (no observation bridges
+        // them, seen air lies more than 12 voxels away); joined with rise they do.
+        for kind in [RuleKind::Gap, RuleKind::Reach] {
+            let (kept, _) = rule(kind, 12.0).apply(&pred, &input, &Default::default()).unwrap();
+            assert!(kept.sdf([20, 3, 25]).is_none(), "{kind:?}");
+            let either = CompletionRule { terms: vec![rule(kind, 12.0).terms[0], up.terms[0]] };
+            let (kept, _) = either.apply(&pred, &input, &Default::default()).unwrap();
+            assert!(kept.sdf([20, 3, 25]).is_some(), "{kind:?}");
+            assert_eq!(kept.observed_voxels(), reference(&either, &pred, &input), "{kind:?}");
+        }
+    }
+
     #[test]
     fn a_kept_surface_stays_closed_below_the_observed_band() {
         // An observed floor (z = 0 near the surface, z = −1 within a voxel, z = −2 behind it) with
@@ -1015,7 +1124,10 @@ mod tests {
         let either = CompletionRule::parse("gap:4|reach:0.25").unwrap().expect("a rule");
         assert!(either.terms.len() == 2 && either.to_string() == "gap:4|reach:0.25", "{either:?}");
         let mixed = CompletionRule::parse("gap:4|reach:0.5,conf:0.8").unwrap().expect("a rule");
-        assert_eq!(mixed.terms[1], RuleTerm { gap_m: None, reach_m: Some(0.5), conf: Some(0.8) });
+        assert_eq!(mixed.terms[1], RuleTerm { gap_m: None, reach_m: Some(0.5), rise_m: None, conf: Some(0.8) });
+        let risen = CompletionRule::parse("gap:4|rise:1.2,conf:0.5").unwrap().expect("a rule");
+        assert_eq!(risen.terms[1], RuleTerm { rise_m: Some(1.2), conf: Some(0.5), ..Default::default() });
+        assert!(risen.prunes() && risen.to_string() == "gap:4|rise:1.2,conf:0.5");
         assert_eq!(mixed.to_string(), "gap:4|reach:0.5,conf:0.8");
         assert!(mixed.uses_conf() && mixed.prunes());
         for bad in [
@@ -1036,6 +1148,8 @@ mod tests {
             "conf:1.5",
             "conf:0",
             "gap:4|conf:0.5,conf:0.6",
+            "rise:0",
+            "rise:1,rise:2",
         ] {
             assert!(CompletionRule::parse(bad).is_err(), "{bad}");
         }

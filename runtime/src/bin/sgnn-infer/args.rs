@@ -103,7 +103,9 @@ pub struct CompleteArgs {
     /// the network that keeps only what fills what the cameras missed: `gap:M` (unobserved
     /// space between two observations at most M metres apart along a line) or `reach:M`
     /// (unobserved space within M metres of seen free space with nothing observed in between),
-    /// or `conf:P` (the network's occupancy probability at least P), joined by `,` (pass each)
+    /// `rise:M` (unobserved space at most M metres straight above an observed surface: a wall
+    /// seen low continued upwards), or `conf:P` (the network's occupancy probability at least
+    /// P), joined by `,` (pass each)
     /// and `|` (pass either; quote it in a shell): `gap:M,reach:R`, `gap:M|reach:R`,
     /// `gap:M|reach:R,conf:P`. The geometric tests drop geometry past walls and behind
     /// observed surfaces; the network then skips what the rule would remove (every level is
