@@ -73,12 +73,14 @@ pub const RULE_BYTES_PER_VOXEL: u64 = 6;
 pub const RULE_BYTES_PER_THREAD_VOXEL: u64 = 5;
 
 /// The rule `sgnn-infer complete` applies unless told otherwise (`--keep`): the network's
-/// completion where it fills a gap between observations at most 4 m apart, or where seen free
-/// space lies within 0.5 m and the network is at least 80 % sure. (Chosen on validation rooms
-/// and the kitchen with the 3-level model; against `gap:4` alone it recovers more of the true
-/// surface at the same invented share on synthetic rooms, and leaves more unverifiable surface
-/// on the kitchen, within the goal: docs/completion-rules.md.)
-pub const DEFAULT_RULE: &str = "gap:4|reach:0.5,conf:0.8";
+/// completion where it fills a gap between observations at most 4 m apart, where seen free space
+/// lies within 0.5 m and the network is at least 80 % sure, or where it continues an observed
+/// surface at most 1 m straight up (walls seen to eye height, up to the ceiling). (Chosen on
+/// validation rooms and the kitchen with the 3-level model, the rise term added 2026-12-22:
+/// against the same rule without it +0.025 of the true surface recovered on the test rooms at
+/// +0.2 points invented, +1.7 points unverifiable on the kitchen, within the goal:
+/// docs/completion-rules.md.)
+pub const DEFAULT_RULE: &str = "gap:4|reach:0.5,conf:0.8|rise:1";
 
 /// The longest distance a rule accepts, voxels (run lengths are stored as `u16`).
 pub const MAX_RULE_VOXELS: f32 = 4096.0;
