@@ -13,6 +13,7 @@ mod executor;
 mod free_space;
 mod golden;
 mod keep_mask;
+mod line_sweep;
 mod manifest;
 mod program;
 mod rotation_ensemble;
