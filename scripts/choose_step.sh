@@ -18,7 +18,7 @@ run=${1:?usage: choose_step.sh RUN VAL_DATA OUT STEP [STEP …]}
 val=${2:?usage: choose_step.sh RUN VAL_DATA OUT STEP [STEP …]}
 out=${3:?usage: choose_step.sh RUN VAL_DATA OUT STEP [STEP …]}
 shift 3
-rule=${RULE:-gap:4|reach:0.5,conf:0.8}
+rule=${RULE:-gap:4|reach:0.5,conf:0.8|rise:1}
 [ $# -gt 0 ] || { echo "choose_step.sh: name at least one step" >&2; exit 2; }
 cd "$(dirname "$0")/.."
 sgnn=${SGNN:-${CARGO_TARGET_DIR:-target}/release/sgnn}

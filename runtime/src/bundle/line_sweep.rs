@@ -313,11 +313,11 @@ impl BoxGrid {
 
     /// The sweeps' memory over this box, checked against `budget` before it is taken.
     /// (`terms` of the rule: each holds a flag per voxel beyond the one rule's
-    /// [`RULE_BYTES_PER_VOXEL`], and each may sweep two more tests; the lines are swept by
+    /// [`RULE_BYTES_PER_VOXEL`], and each may sweep three more tests (gap, reach, rise); the lines are swept by
     /// [`sweep_threads`] threads at once).
     pub(super) fn check_budget(&self, budget: &crate::MemoryBudget, terms: usize) -> Result<(), CompletionRuleError> {
         let threads = sweep_threads().saturating_sub(1) as u64;
-        let per_voxel = RULE_BYTES_PER_VOXEL + RULE_BYTES_PER_THREAD_VOXEL * threads + 3 * terms.saturating_sub(1) as u64;
+        let per_voxel = RULE_BYTES_PER_VOXEL + RULE_BYTES_PER_THREAD_VOXEL * threads + 4 * terms.saturating_sub(1) as u64;
         budget.check(
             format!("the completion rule's sweeps over {:?} voxels", self.dims),
             crate::MemoryBudget::bytes_of(self.len() as u64, per_voxel),
