@@ -1,8 +1,9 @@
 //! Rules applied after the network that keep its completion only where it fills what the
 //! cameras missed, never where it would continue past what they saw.
 //!
-//! Both rules look along the 13 line directions of the voxel grid (3 axes, 6 face diagonals,
-//! 4 body diagonals) through a predicted voxel for which the input holds nothing:
+//! The gap and reach tests look along the 13 line directions of the voxel grid (3 axes, 6 face
+//! diagonals, 4 body diagonals) through a predicted voxel for which the input holds nothing, the
+//! rise test along the vertical one:
 //!
 //! - **gap** (`gap:M`): the voxel is kept if, along some line, the first voxels on both sides
 //!   that the input observed (near a surface or as free space, [`KnownState`](crate::fusion::KnownState); the band just
