@@ -228,20 +228,20 @@ pub fn invention_metrics(
         RegionShare { area_share, precision_1: within(1.0), precision_2: within(2.0) }
     });
     let truth_region: Vec<Region> = truth.points.iter().map(|&p| Region::of(p, input, target)).collect();
+    // A part of the GT surface: its area share, and the share of it within 1 voxel of the prediction.
+    let part_recall = |part: &dyn Fn(usize) -> bool| {
+        let area = truth.share(part);
+        (area, (area > 0.0).then(|| truth.share(|i| part(i) && gt_to_pred[i] <= 1.0) / area))
+    };
     let truth_regions = [Region::InputObserved, Region::TargetOnly, Region::Neither].map(|r| {
-        let area_share = truth.share(|i| truth_region[i] == r);
-        let recall_1 = (area_share > 0.0).then(|| truth.share(|i| truth_region[i] == r && gt_to_pred[i] <= 1.0) / area_share);
+        let (area_share, recall_1) = part_recall(&|i| truth_region[i] == r);
         RegionRecall { area_share, recall_1 }
     });
-    let unseen: Vec<bool> = truth_region.iter().map(|&r| r == Region::Neither).collect();
     let facing: Vec<Facing> = (0..gt.triangles.len()).map(|t| Facing::of(gt.face_normal(t))).collect();
-    let unseen_area = truth.share(|i| unseen[i]);
+    let unseen_area = truth.share(|i| truth_region[i] == Region::Neither);
     let unseen_truth_facing = [Facing::Up, Facing::Down, Facing::Side].map(|f| {
-        let part = |i: usize| unseen[i] && facing[i] == f;
-        let area = truth.share(part);
-        let area_share = if unseen_area > 0.0 { area / unseen_area } else { 0.0 };
-        let recall_1 = (area > 0.0).then(|| truth.share(|i| part(i) && gt_to_pred[i] <= 1.0) / area);
-        RegionRecall { area_share, recall_1 }
+        let (area, recall_1) = part_recall(&|i| truth_region[i] == Region::Neither && facing[i] == f);
+        RegionRecall { area_share: if unseen_area > 0.0 { area / unseen_area } else { 0.0 }, recall_1 }
     });
     Some(InventionMetrics {
         area_m2: pred.total,
