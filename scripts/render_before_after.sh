@@ -54,7 +54,11 @@ def find(d, key):
                 return r
     return None
 print(f"# {scan}, frames {frames}: `complete` with two bundles\n")
-print(f"old = `{old}` (kept: {old_keep}), new = `{new}` (kept: {new_keep}); raw = `--raw --keep all` at the bundle's voxel size, default = 2 cm blended.\n")
+# The up direction changes every number (2° between the gravity file and the estimate moved the
+# kitchen's raw completed area by 12 %, docs/evaluation.md), so the table says which it used.
+up = json.load(open(f"{tmp}/new-raw.json")).get("up") or {}
+up_text = f"up {up.get('source', '?')}: ({', '.join(f'{c:.4f}' for c in up.get('up', []))})"
+print(f"old = `{old}` (kept: {old_keep}), new = `{new}` (kept: {new_keep}); raw = `--raw --keep all` at the bundle's voxel size, default = 2 cm blended; {up_text}.\n")
 print("| output | observed m² | completed m² | triangles |")
 print("|---|---:|---:|---:|")
 for name in ["old-raw", "old", "new-raw", "new"]:

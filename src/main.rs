@@ -1,6 +1,6 @@
 //! `sgnn`: the SG-NN toolchain command line.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
@@ -103,6 +103,11 @@ enum Command {
         /// Octree depth of the Poisson baseline.
         #[arg(long, default_value_t = 9)]
         poisson_depth: u32,
+        /// Density quantiles at which the Poisson baseline is also trimmed (comma-separated;
+        /// methods `poisson-trim0.5%` …; `none` for the untrimmed only). Each --rule also cuts
+        /// the untrimmed Poisson (method `poisson-RULE`, blended into the scan).
+        #[arg(long, default_value = "0.005,0.02", value_parser = parse_trims)]
+        poisson_trim: Trims,
         /// Override the bundle's occupancy threshold on the logit.
         #[arg(long, requires = "model", allow_negative_numbers = true)]
         occupancy_threshold: Option<f32>,
@@ -110,6 +115,10 @@ enum Command {
         /// (e.g. `gap:M`, `reach:M`, `rise:M`; methods `sgnn-RULE` and `blended-RULE`); repeatable.
         #[arg(long, value_parser = parse_rule)]
         rule: Vec<sgnn::runtime::bundle::CompletionRule>,
+        /// Also score the completion `sgnn-infer complete --min-precision P` keeps (methods
+        /// `sgnn-minprecP`, `blended-minprecP`; a bundle with a calibrated acceptance); repeatable.
+        #[arg(long, requires = "model")]
+        min_precision: Vec<f32>,
         /// Complete every scene at this many quarter turns about the up axis (1–4) and keep the
         /// voxels at least --votes of the completions predict (a bundle only; every method).
         #[arg(long, requires = "model")]
@@ -142,7 +151,14 @@ enum Command {
         /// (ℓ1 vs the target scans; blind where no target observed).
         #[arg(long, default_value = "chamfer")]
         objective: sgnn::eval::Objective,
-        /// Write the best threshold into the bundle's manifest.json (with the sweep's provenance).
+        /// Fit the calibrated acceptance of completed voxels instead (a logistic model over the
+        /// network's logit and what the scan shows around each voxel, against the GT: the
+        /// `_CONFIDENCE` of completed surface and `sgnn-infer complete --min-precision`);
+        /// --thresholds and --objective do not apply.
+        #[arg(long)]
+        acceptance: bool,
+        /// Write the best threshold (or the fitted acceptance) into the bundle's manifest.json,
+        /// with the provenance.
         #[arg(long)]
         apply: bool,
         /// Report folder.
@@ -295,6 +311,62 @@ fn split_scenes(data: &std::path::Path, split: &str) -> anyhow::Result<Vec<PathB
     Ok(v)
 }
 
+/// `sgnn calibrate --acceptance`: fits the acceptance on the `split` scenes of `data`, writes
+/// acceptance.md / acceptance.json to `output` and, with `apply`, the model into the bundle.
+fn fit_acceptance(model: &Path, data: &Path, split: &str, apply: bool, output: &Path) -> anyhow::Result<()> {
+    let t0 = std::time::Instant::now();
+    let mut bundle = sgnn::runtime::bundle::Bundle::load(model)?;
+    let dirs = split_scenes(data, split)?;
+    std::fs::create_dir_all(output).with_context(|| output.display().to_string())?;
+    let bar = indicatif::ProgressBar::new(dirs.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("fitting the acceptance [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let source = serde_json::json!({ "data": data.display().to_string(), "split": split, "scenes": dirs.len() });
+    let fitted = sgnn::eval::fit_on_scenes(&bundle, &dirs, source, &bar)?;
+    bar.finish_and_clear();
+    let md = format!(
+        "# Calibrated acceptance of {}\n\n{} `{split}` scenes of {}, {:.1} s.\n\n{}",
+        model.display(),
+        dirs.len(),
+        data.display(),
+        t0.elapsed().as_secs_f64(),
+        fitted.table()
+    );
+    let p = output.join("acceptance.md");
+    sgnn::runtime::atomic_write_bytes(&p, md.as_bytes()).with_context(|| p.display().to_string())?;
+    let p = output.join("acceptance.json");
+    sgnn::runtime::atomic_write_bytes(&p, serde_json::to_string_pretty(&fitted)?.as_bytes())
+        .with_context(|| p.display().to_string())?;
+    println!("{md}");
+    if apply {
+        bundle.manifest.acceptance = Some(fitted.model);
+        let p = model.join("manifest.json");
+        let text = serde_json::to_string_pretty(&bundle.manifest)?;
+        sgnn::runtime::atomic_write_bytes(&p, text.as_bytes()).with_context(|| p.display().to_string())?;
+        println!("wrote the acceptance into {}", p.display());
+    }
+    Ok(())
+}
+
+/// `sgnn eval --poisson-trim`: density quantiles in (0, 1), or none.
+#[derive(Clone, Debug)]
+struct Trims(Vec<f64>);
+
+fn parse_trims(text: &str) -> Result<Trims, String> {
+    if text == "none" {
+        return Ok(Trims(Vec::new()));
+    }
+    text.split(',')
+        .map(|q| match q.trim().parse::<f64>() {
+            Ok(v) if v > 0.0 && v < 1.0 => Ok(v),
+            _ => Err(format!("expected density quantiles in (0, 1) joined by `,` (e.g. 0.005,0.02) or `none`, got `{q}`")),
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map(Trims)
+}
+
 fn parse_rule(text: &str) -> Result<sgnn::runtime::bundle::CompletionRule, String> {
     match sgnn::runtime::bundle::CompletionRule::parse(text) {
         Ok(Some(rule)) => Ok(rule),
@@ -411,8 +483,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             renders,
             poisson,
             poisson_depth,
+            poisson_trim,
             occupancy_threshold,
             rule,
+            min_precision,
             turns,
             votes,
             output,
@@ -456,7 +530,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/poisson_baseline.py");
             let baseline =
-                poisson.map(|python| sgnn::eval::PoissonBaseline { python, script: script.clone(), depth: poisson_depth });
+                poisson.map(|python| sgnn::eval::PoissonBaseline { python, script: script.clone(), depth: poisson_depth, trims: poisson_trim.0.clone() });
             let mut results = Vec::new();
             for (i, d) in dirs.iter().enumerate() {
                 let name = d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| format!("scene{i}"));
@@ -469,6 +543,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     render.as_deref(),
                     baseline.as_ref().map(|b| (b, work.as_path())),
                     &rule,
+                    &min_precision,
                 )?;
                 let p = output.join("scenes").join(format!("{name}.json"));
                 sgnn::runtime::atomic_write_bytes(&p, serde_json::to_string_pretty(&r)?.as_bytes())
@@ -516,11 +591,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("{md}");
             Ok(())
         }
-        Command::Calibrate { model, data, split, thresholds, objective, apply, output } => {
+        Command::Calibrate { model, data, split, thresholds, objective, acceptance, apply, output } => {
             anyhow::ensure!(
                 split != "test",
                 "--split test: calibrating on the test split would tune on the numbers it reports; use the validation split"
             );
+            if acceptance {
+                return fit_acceptance(&model, &data, &split, apply, &output);
+            }
             let t0 = std::time::Instant::now();
             let mut bundle = sgnn::runtime::bundle::Bundle::load(&model)?;
             let dirs = split_scenes(&data, &split)?;

@@ -21,6 +21,7 @@ mod mesh_scene;
 mod mesh_sphere;
 mod readers;
 mod room_generator;
+mod scene_domain;
 mod scene_parts;
 mod sensor_model;
 mod shipped_model;

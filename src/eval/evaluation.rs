@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use sgnn_runtime::bundle::{
-    Bundle, CompletionRule, TurnEnsemble, blend_completion, complete_parts, complete_turned, complete_volume, predicted_volume,
+    Bundle, Completion, CompletionRule, TurnEnsemble, blend_completion, complete_parts, complete_turned, complete_volume, predicted_volume,
     scene_input,
 };
 
@@ -18,7 +18,7 @@ use sgnn_runtime::tsdf::read_tsdf;
 
 use super::{
     DistanceMetrics, InventionMetrics, PoissonBaseline, Reference, ScanAgreement, SurfaceMetrics, distance_metrics,
-    invention_metrics, scan_agreement, surface_metrics,
+    invention_metrics, scan_agreement, surface_metrics, voxel_agreement,
 };
 
 /// Why an evaluation failed.
@@ -72,6 +72,10 @@ pub struct SceneEval {
     /// Agreement with the input and target scans (no ground truth needed), per method.
     #[serde(default)]
     pub agreement: BTreeMap<String, ScanAgreement>,
+    /// The confidence of the completed voxels against the GT, per method (a bundle's
+    /// completions on synthetic scenes; `sgnn-minprecP`: what `--min-precision P` kept).
+    #[serde(default)]
+    pub confidence: BTreeMap<String, super::ConfidenceCheck>,
 }
 
 fn target_box(target: &TsdfVolume) -> ([i32; 3], [i32; 3]) {
@@ -111,25 +115,33 @@ impl Completer<'_> {
     /// prunes every level to the rule's region ([`sgnn_runtime::bundle::KeepMask`]) and applies
     /// the rule to what it predicts; a burn model (no pruning) has the rule applied to its
     /// completion `pred` of `input`.
-    pub fn complete_under(&self, rule: &CompletionRule, input: &TsdfVolume, pred: &TsdfVolume) -> Result<TsdfVolume, String> {
+    pub fn complete_under(
+        &self,
+        rule: &CompletionRule,
+        input: &TsdfVolume,
+        pred: &TsdfVolume,
+    ) -> Result<(TsdfVolume, Option<Completion>), String> {
         match self {
-            Completer::Bundle(b) => {
-                complete_parts(b, input, None, Some(rule)).map(|d| d.completion.volume).map_err(|e| e.to_string())
-            }
-            Completer::Burn(..) => rule.apply(pred, input, &Default::default()).map(|(v, _)| v).map_err(|e| e.to_string()),
+            Completer::Bundle(b) => complete_parts(b, input, None, Some(rule))
+                .map(|d| (d.completion.volume.clone(), Some(d.completion)))
+                .map_err(|e| e.to_string()),
+            Completer::Burn(..) => rule.apply(pred, input, &Default::default()).map(|(v, _)| (v, None)).map_err(|e| e.to_string()),
             Completer::Turned(b, e) => {
-                complete_turned(b, input, None, Some(rule), e).map(|d| d.completion.volume).map_err(|e| e.to_string())
+                complete_turned(b, input, None, Some(rule), e).map(|d| (d.completion.volume, None)).map_err(|e| e.to_string())
             }
         }
     }
 
-    /// The completed volume and the number of input sites.
-    pub fn complete(&self, input: &TsdfVolume) -> Result<(TsdfVolume, usize), String> {
+    /// The completed volume and the number of input sites, and for a bundle the completion
+    /// itself (its probabilities, for the acceptance).
+    pub fn complete(&self, input: &TsdfVolume) -> Result<(TsdfVolume, usize, Option<Completion>), String> {
         match self {
-            Completer::Bundle(b) => complete_volume(b, input).map(|d| (d.volume, d.input_sites)).map_err(|e| e.to_string()),
+            Completer::Bundle(b) => {
+                complete_volume(b, input).map(|d| (d.volume.clone(), d.input_sites, Some(d))).map_err(|e| e.to_string())
+            }
             Completer::Turned(b, e) => {
                 let sites = b.scene_input(input).map_err(|e| e.to_string())?.sites.len();
-                complete_turned(b, input, None, None, e).map(|d| (d.completion.volume, sites)).map_err(|e| e.to_string())
+                complete_turned(b, input, None, None, e).map(|d| (d.completion.volume, sites, None)).map_err(|e| e.to_string())
             }
             Completer::Burn(model, voxel) => {
                 let tau = self.truncation();
@@ -144,7 +156,7 @@ impl Completer<'_> {
                 .map_err(|e| e.to_string())?;
                 let result = model.predict_scene(&scene).map_err(|e| e.to_string())?;
                 let v = predicted_volume(input, tau, 0.0, scene.origin, &result).map_err(|e| e.to_string())?;
-                Ok((v, scene.sites.len()))
+                Ok((v, scene.sites.len(), None))
             }
         }
     }
@@ -198,6 +210,7 @@ impl SceneData {
             surface: BTreeMap::new(),
             invention: BTreeMap::new(),
             agreement: BTreeMap::new(),
+            confidence: BTreeMap::new(),
         }
     }
 
@@ -208,6 +221,9 @@ impl SceneData {
         out.vs_target.insert(name.into(), distance_metrics(Reference::Scan(target), input, &f, lo, hi, tau));
         self.score_against_gt(name, v, tau, out);
         self.score_surface(name, mesh, out);
+        if let Some(a) = out.agreement.get_mut(name) {
+            a.voxels = voxel_agreement(v, target);
+        }
     }
 
     /// The ℓ1 metrics of `v` against the ground truth (both masks), where there is one.
@@ -244,15 +260,19 @@ impl SceneData {
         }
     }
 
-    /// Completes the input with `completer` and scores only the model (`sgnn`).
-    pub fn evaluate_model(&self, completer: &Completer<'_>) -> Result<(SceneEval, TsdfVolume, TriMesh), EvalError> {
+    /// Completes the input with `completer` and scores only the model (`sgnn`); a bundle's
+    /// completion is returned too.
+    pub fn evaluate_model(
+        &self,
+        completer: &Completer<'_>,
+    ) -> Result<(SceneEval, TsdfVolume, TriMesh, Option<Completion>), EvalError> {
         let t = Instant::now();
-        let (pred, input_sites) = completer.complete(&self.input).map_err(|e| self.err(e))?;
+        let (pred, input_sites, done) = completer.complete(&self.input).map_err(|e| self.err(e))?;
         let mut out = self.result(input_sites, t.elapsed().as_secs_f64());
         out.predicted_voxels = pred.stats().fused_voxels;
         let mp = marching_cubes(&pred).map_err(|e| self.err(e.to_string()))?;
         self.score("sgnn", &pred, Some(&mp), completer.truncation(), &mut out);
-        Ok((out, pred, mp))
+        Ok((out, pred, mp, done))
     }
 }
 
@@ -268,10 +288,12 @@ pub fn evaluate_scene(
     render: Option<&Path>,
     poisson: Option<(&PoissonBaseline, &Path)>,
     rules: &[CompletionRule],
+    min_precisions: &[f32],
 ) -> Result<SceneEval, EvalError> {
     let scene = SceneData::load(dir)?;
     let tau = completer.truncation();
-    let (mut out, pred, mp) = scene.evaluate_model(completer)?;
+    let (mut out, pred, mp, done) = scene.evaluate_model(completer)?;
+    let mut confidence_of = Vec::new();
     let (mi, mt, mg) = (&scene.meshes.0, &scene.meshes.1, scene.meshes.2.as_ref());
     scene.score("input", &scene.input, Some(mi), tau, &mut out);
     // What `sgnn-infer complete` writes when the scan is at the model's voxel size or finer: the
@@ -281,7 +303,8 @@ pub fn evaluate_scene(
     let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
     scene.score("blended", &blended, Some(&mb), tau, &mut out);
     for rule in rules {
-        let kept = completer.complete_under(rule, &scene.input, &pred).map_err(|e| scene.err(e))?;
+        let (kept, kept_done) = completer.complete_under(rule, &scene.input, &pred).map_err(|e| scene.err(e))?;
+        confidence_of.extend(kept_done.map(|d| (format!("sgnn-{rule}"), d)));
         let mk = marching_cubes(&kept).map_err(|e| scene.err(e.to_string()))?;
         scene.score(&format!("sgnn-{rule}"), &kept, Some(&mk), tau, &mut out);
         let mut blended = scene.input.clone();
@@ -289,10 +312,55 @@ pub fn evaluate_scene(
         let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
         scene.score(&format!("blended-{rule}"), &blended, Some(&mb), tau, &mut out);
     }
+    // The confidence of the completed voxels against the GT, and the completion kept at each
+    // expected precision (a bundle with a calibrated acceptance).
+    if let (Completer::Bundle(b), Some(done)) = (completer, done) {
+        confidence_of.insert(0, ("sgnn".to_string(), done));
+        if let Some(gt) = &scene.gt {
+            for (name, d) in &confidence_of {
+                let c = super::acceptance_fit::score_confidence(d, &scene.input, gt, b).map_err(|e| scene.err(e))?;
+                out.confidence.insert(name.clone(), c);
+            }
+        }
+        let unpruned = &confidence_of[0].1;
+        for &p in min_precisions {
+            let (kept, check) =
+                super::acceptance_fit::keep_min_precision(unpruned, &scene.input, scene.gt.as_ref(), b, p).map_err(|e| scene.err(e))?;
+            let name = format!("minprec{p}");
+            let mk = marching_cubes(&kept).map_err(|e| scene.err(e.to_string()))?;
+            scene.score(&format!("sgnn-{name}"), &kept, Some(&mk), tau, &mut out);
+            let mut blended = scene.input.clone();
+            blend_completion(&mut blended, &kept, &scene.input).map_err(|e| scene.err(e.to_string()))?;
+            let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
+            scene.score(&format!("blended-{name}"), &blended, Some(&mb), tau, &mut out);
+            if let Some(c) = check {
+                out.confidence.insert(format!("sgnn-{name}"), c);
+            }
+        }
+    }
     scene.score_reference("target", &scene.target, mt, tau, &mut out);
     if let Some((p, work)) = poisson {
-        let (m, v) = p.run(mi, *scene.input.grid(), tau, scene.lo, scene.hi, work).map_err(|e| scene.err(e))?;
-        scene.score("poisson", &v, Some(&m), tau, &mut out);
+        let variants = p.run(mi, *scene.input.grid(), tau, scene.lo, scene.hi, work).map_err(|e| scene.err(e))?;
+        for v in &variants {
+            scene.score(&v.name, &v.volume, Some(&v.mesh), tau, &mut out);
+        }
+        // Poisson cut by each rule as the network's completion is (its geometric tests; a `conf`
+        // test passes, Poisson has no confidence), in the scan where it observed: what a user
+        // gets from the classical tool held to the same rule.
+        if let Some(untrimmed) = variants.first() {
+            let sure = |_: [i32; 3]| Some(1.0f32);
+            for rule in rules {
+                let sure: Option<&dyn Fn([i32; 3]) -> Option<f32>> =
+                    rule.uses_conf().then_some(&sure as &dyn Fn([i32; 3]) -> Option<f32>);
+                let (kept, _) = rule
+                    .apply_with(&untrimmed.volume, &scene.input, &Default::default(), sure, None)
+                    .map_err(|e| scene.err(e.to_string()))?;
+                let mut blended = scene.input.clone();
+                blend_completion(&mut blended, &kept, &scene.input).map_err(|e| scene.err(e.to_string()))?;
+                let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
+                scene.score(&format!("poisson-{rule}"), &blended, Some(&mb), tau, &mut out);
+            }
+        }
     }
     if let Some(path) = render {
         let mut meshes = vec![mi, &mp, mt];
@@ -379,7 +447,40 @@ pub fn summary_table(scenes: &[SceneEval], kind: &str) -> String {
     out.push_str(&invention_table(&scenes));
     out.push_str(&recovery_table(&scenes));
     out.push_str(&agreement_table(&scenes));
+    out.push_str(&confidence_table(&scenes));
     out
+}
+
+/// The confidence of the completed voxels against the GT (means over scenes).
+fn confidence_table(scenes: &[&SceneEval]) -> String {
+    let ms = methods_of(scenes, |s| &s.confidence);
+    if ms.is_empty() {
+        return String::new();
+    }
+    let mut t = String::from(
+        "Confidence of the completed voxels (near the predicted surface, where the input saw nothing) against the GT \
+         (real = GT surface within 2 voxels): the network's occupancy probability and the calibrated acceptance; for \
+         `sgnn-minprecP`, the voxels `--min-precision P` kept (expected = their mean acceptance, real = the precision \
+         reached)\n\n| method | voxels | real | raw mean | raw AUROC | raw ECE | calibrated mean | calibrated AUROC | \
+         calibrated ECE |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for m in ms {
+        let get = |f: &dyn Fn(&super::ConfidenceCheck) -> Option<f64>| mean(scenes.iter().map(|s| s.confidence.get(&m).and_then(f)));
+        t.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            table_cell(&m),
+            get(&|c| Some(c.raw.samples as f64)).map_or("–".into(), |v| format!("{v:.0}")),
+            percent(get(&|c| Some(c.raw.real_share))),
+            cell(get(&|c| Some(c.raw.mean))),
+            cell(get(&|c| c.raw.auroc)),
+            cell(get(&|c| c.raw.ece)),
+            cell(get(&|c| c.calibrated.map(|k| k.mean))),
+            cell(get(&|c| c.calibrated.and_then(|k| k.auroc))),
+            cell(get(&|c| c.calibrated.and_then(|k| k.ece))),
+        ));
+    }
+    t.push('\n');
+    t
 }
 
 fn methods_of<'a, T: 'a>(scenes: &[&'a SceneEval], get: impl Fn(&'a SceneEval) -> &'a BTreeMap<String, T>) -> Vec<String> {
@@ -509,20 +610,25 @@ fn agreement_table(scenes: &[&SceneEval]) -> String {
         "Agreement with the scans (area-weighted; kept = share of the input's surface within 1 voxel of the output; \
          contradicted = output surface in space the target saw as empty; unverifiable = output surface where the target \
          observed nothing; target recovered = share of the target's surface within 1 voxel of the output, beyond the input = \
-         the same for the target's surface farther than 1 voxel from the input's)\n\n| method | kept | contradicted | unverifiable | \
-         target recovered | beyond the input | output / target area | output area (m²) |\n|---|---|---|---|---|---|---|---|\n",
+         the same for the target's surface farther than 1 voxel from the input's; counted over voxels: the output TSDF's \
+         near-surface voxels, |distance| ≤ 1 voxel, where the target has no voxel and no carved free space, and their \
+         number over the target's)\n\n| method | kept | contradicted | unverifiable | unverifiable (voxels) | \
+         target recovered | beyond the input | output / target area | output / target near-surface voxels | output area (m²) |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
     );
     for m in ms {
         let name = table_cell(&m);
         let col = |f: &dyn Fn(&ScanAgreement) -> Option<f64>| mean(scenes.iter().map(|s| s.agreement.get(&m).and_then(f)));
         t.push_str(&format!(
-            "| {name} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             percent(col(&|a| Some(a.kept))),
             percent(col(&|a| Some(a.contradicted))),
             percent(col(&|a| Some(a.unverifiable))),
+            percent(col(&|a| a.voxels.map(|v| v.unverifiable))),
             percent(col(&|a| Some(a.target_recovered))),
             percent(col(&|a| a.target_recovered_beyond_input)),
             cell(col(&|a| a.area_ratio)),
+            cell(col(&|a| a.voxels.and_then(|v| v.near_surface_ratio))),
             cell(col(&|a| Some(a.area_m2))),
         ));
     }

@@ -12,7 +12,7 @@
 //! eight corner voxels the scan all saw as empty: the nearest voxel alone would count surface
 //! lying between a voxel 0.9 and one 1.1 voxels in front of the scan's own surface.
 
-use sgnn_runtime::fusion::{KnownState, TsdfVolume};
+use sgnn_runtime::fusion::{KnownState, TsdfVolume, VoxelValue};
 use sgnn_runtime::mesh::{TriMesh, TriangleDistance};
 
 /// Distances are searched out to this many voxels; farther counts as this far.
@@ -156,6 +156,54 @@ pub struct ScanAgreement {
     /// input itself scores about 0). `None` if the input's surface covers all of the target's.
     #[serde(default)]
     pub target_recovered_beyond_input: Option<f64>,
+    /// Counted over voxels instead of surface area ([`VoxelAgreement`]): the evaluated TSDF's
+    /// near-surface voxels where the target holds nothing. Absent in summaries written before it
+    /// existed, and for methods scored by their mesh alone.
+    #[serde(default)]
+    pub voxels: Option<VoxelAgreement>,
+}
+
+/// Agreement of a completed TSDF with the target scan counted over voxels (a view beside the
+/// area-weighted [`ScanAgreement::unverifiable`], which samples the mesh): near-surface voxels
+/// are those with a fused distance of at most 1 voxel.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct VoxelAgreement {
+    /// Near-surface voxels of the evaluated TSDF.
+    pub near_surface: usize,
+    /// Share of them where the target has no voxel at all: no fused distance and no carved free
+    /// space (what no frame of the target saw).
+    pub unverifiable: f64,
+    /// Share of them where the target saw free space (carved, or fused farther than 1 voxel in
+    /// front of a surface).
+    pub in_target_free_space: f64,
+    /// Near-surface voxels over the target's (`None` if the target has none).
+    pub near_surface_ratio: Option<f64>,
+}
+
+/// [`VoxelAgreement`] of `v` with `target` (the same grid). `None` if `v` has no near-surface voxel.
+pub fn voxel_agreement(v: &TsdfVolume, target: &TsdfVolume) -> Option<VoxelAgreement> {
+    let (mut near, mut unseen, mut free) = (0usize, 0usize, 0usize);
+    for b in v.blocks() {
+        for i in 0..sgnn_runtime::fusion::BLOCK_VOXELS {
+            let Some((d, _)) = b.sample(i) else { continue };
+            if d.abs() > 1.0 {
+                continue;
+            }
+            near += 1;
+            match target.get(sgnn_runtime::fusion::voxel_of(b.coord, i)) {
+                VoxelValue::Unobserved => unseen += 1,
+                t if t.known_state() == KnownState::KnownEmpty => free += 1,
+                _ => {}
+            }
+        }
+    }
+    let target_near = target.stats().near_surface;
+    (near > 0).then(|| VoxelAgreement {
+        near_surface: near,
+        unverifiable: unseen as f64 / near as f64,
+        in_target_free_space: free as f64 / near as f64,
+        near_surface_ratio: (target_near > 0).then(|| near as f64 / target_near as f64),
+    })
 }
 
 /// Area-weighted samples of a surface: triangle centroids and areas (metres, m²).
@@ -294,5 +342,6 @@ pub fn scan_agreement(mesh: &TriMesh, input_mesh: &TriMesh, target_mesh: &TriMes
         unverifiable: out.share(|i| state[i] == KnownState::Unobserved),
         area_ratio: (target_area > 0.0).then(|| out.total / target_area),
         area_m2: out.total,
+        voxels: None,
     })
 }

@@ -122,6 +122,7 @@ pub fn export_bundle(
         files: vec![entry("dense.onnx", &onnx), entry("sparse.safetensors", &sparse)],
         plan: b.ops,
         source,
+        acceptance: None,
     };
     validate_plan(&manifest, &b.weights).map_err(|e| invalid(format!("exported plan is inconsistent: {e}")))?;
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));

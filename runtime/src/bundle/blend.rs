@@ -235,7 +235,18 @@ fn edge_voxels(p: [f32; 3], voxel_size: f32) -> [[i32; 3]; 2] {
 /// (the vertex comes from the scan), `CONFIDENCE` is 1 there and elsewhere the network's
 /// occupancy probability at the nearest voxel of its finest level.
 pub fn annotate_blended(mesh: &mut crate::mesh::TriMesh, done: &super::Completion, blended: &TsdfVolume, stats: &BlendStats) {
-    let prob = super::completion::occupancy_probabilities(done);
+    annotate_blended_with(mesh, done, blended, stats, &super::completion::occupancy_probabilities(done));
+}
+
+/// [`annotate_blended`] with `CONFIDENCE` from `prob` (by voxel of the completion's grid; `None`:
+/// 0), e.g. the calibrated acceptance ([`super::CompletedVoxels`]).
+pub fn annotate_blended_with(
+    mesh: &mut crate::mesh::TriMesh,
+    done: &super::Completion,
+    blended: &TsdfVolume,
+    stats: &BlendStats,
+    prob: &dyn Fn([i32; 3]) -> Option<f32>,
+) {
     let (vf, vc) = (blended.grid().voxel_size, done.volume.grid().voxel_size);
     let mut confidence = Vec::with_capacity(mesh.positions.len());
     let mut observed = Vec::with_capacity(mesh.positions.len());

@@ -251,7 +251,7 @@ pub fn predicted_volume(
 /// The occupancy probability (sigmoid of the logit) at every candidate voxel of the finest level
 /// that ran, by voxel index on the input's grid: a lookup in the level's own site set, not a
 /// copy of it.
-pub(super) fn occupancy_probabilities(done: &Completion) -> impl Fn([i32; 3]) -> Option<f32> + '_ {
+pub fn occupancy_probabilities(done: &Completion) -> impl Fn([i32; 3]) -> Option<f32> + '_ {
     let lo = done.origin;
     let level = done.result.levels.last();
     let streamed = done.streamed.as_ref().map(|t| &t.probabilities);
@@ -270,7 +270,13 @@ pub(super) fn occupancy_probabilities(done: &Completion) -> impl Fn([i32; 3]) ->
 /// at the vertex's nearest predicted voxel) and `OBSERVED` (1 where the input observed the
 /// vertex's voxel, 0 where the geometry was completed) to a mesh of `done.volume`.
 pub fn annotate_mesh(mesh: &mut crate::mesh::TriMesh, done: &Completion, input: &TsdfVolume) {
-    let prob = occupancy_probabilities(done);
+    annotate_mesh_with(mesh, input, &occupancy_probabilities(done));
+}
+
+/// [`annotate_mesh`] with `CONFIDENCE` from `prob` (by voxel index), e.g. the calibrated
+/// acceptance of the completed voxels ([`super::CompletedVoxels`]) falling back to the network's
+/// probability elsewhere.
+pub fn annotate_mesh_with(mesh: &mut crate::mesh::TriMesh, input: &TsdfVolume, prob: &dyn Fn([i32; 3]) -> Option<f32>) {
     let vs = input.grid().voxel_size;
     let mut confidence = Vec::with_capacity(mesh.positions.len());
     let mut observed = Vec::with_capacity(mesh.positions.len());

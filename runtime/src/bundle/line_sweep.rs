@@ -47,9 +47,9 @@ pub(super) fn max_steps(limit: f32, d: [i32; 3]) -> u16 {
 }
 
 /// What the input holds at a voxel of the box.
-const UNOBSERVED: u8 = 0;
+pub(super) const UNOBSERVED: u8 = 0;
 /// Seen free space (carved, or a distance above 1 voxel).
-const FREE: u8 = 1;
+pub(super) const FREE: u8 = 1;
 /// Near a surface (a distance within ±1 voxel).
 const SURFACE: u8 = 2;
 /// Behind a surface (a distance below −1 voxel): unobserved for the gap rule, a wall for reach.

@@ -236,6 +236,11 @@ pub struct Manifest {
     /// Provenance (training run, step, config); free-form.
     #[serde(default)]
     pub source: BTreeMap<String, serde_json::Value>,
+    /// The calibrated acceptance of completed voxels (`sgnn calibrate --acceptance --apply`),
+    /// if fitted: `_CONFIDENCE` and `complete --min-precision` use it. Absent in bundles made
+    /// before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub acceptance: Option<super::AcceptanceModel>,
 }
 
 /// FNV-1a 64 of `bytes` as lowercase hex.
@@ -277,6 +282,9 @@ impl Manifest {
                 "dense.size_multiple {}: a dense stage needs sizes that are multiples of 1 to {MAX_DENSE_SIZE_MULTIPLE}",
                 m.dense.size_multiple
             ));
+        }
+        if let Some(a) = &m.acceptance {
+            a.check().map_err(|e| e.to_string())?;
         }
         for (i, f) in m.files.iter().enumerate() {
             // Only the format's own files, as plain names inside the folder: never a path.

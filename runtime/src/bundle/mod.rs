@@ -2,6 +2,7 @@
 //! coarse stage as ONNX (run through tract), and the sparse weights in safetensors (batch norm
 //! folded, GEMM layout); and the executor that runs a plan on one scene.
 
+mod acceptance;
 mod blend;
 #[allow(clippy::module_inception)]
 mod bundle;
@@ -17,16 +18,21 @@ mod line_sweep;
 mod manifest;
 mod program;
 mod rotation_ensemble;
+mod scene_domain;
 mod scene_parts;
 mod site_funnel;
 mod streamed_tail;
 mod weights;
 
-pub use blend::{BlendError, BlendStats, annotate_blended, blend_completion, voxel_ratio};
+pub use acceptance::{
+    ACCEPTANCE_FEATURES, ACCEPTANCE_VERSION, AcceptStats, AcceptanceError, AcceptanceModel, CompletedVoxels, FEATURES, accept,
+    precision_threshold,
+};
+pub use blend::{BlendError, BlendStats, annotate_blended, annotate_blended_with, blend_completion, voxel_ratio};
 pub use bundle::{Bundle, BundleError, validate_plan};
 pub use chunked::{chunk_layout, complete_volume_chunked};
 pub use completion::{
-    CompleteError, Completion, RULE_STAGE, SceneInput, SurfaceAreas, annotate_mesh, complete_volume, input_surface_areas,
+    CompleteError, Completion, RULE_STAGE, SceneInput, SurfaceAreas, annotate_mesh, annotate_mesh_with, complete_volume, occupancy_probabilities, input_surface_areas,
     predicted_volume, scene_input, surface_areas,
 };
 pub use completion_rule::{
@@ -44,6 +50,10 @@ pub use manifest::{
 };
 pub use program::Program;
 pub use rotation_ensemble::{TurnEnsemble, VoteStats, complete_turned, turn_volume, turn_voxel};
+pub use scene_domain::{
+    DomainSignal, FLOOR_MIN_AREA_M2, FLOOR_MIN_SPAN_M, HorizontalSurface, OBJECT_RULE, ROOM_MIN_EXTENT_M, ROOM_MIN_MEDIAN_DEPTH_M,
+    SceneDomain, SceneKind,
+};
 pub use scene_parts::{PART_GAP_M, PartsCompletion, PartsError, complete_parts, split_parts};
 pub use site_funnel::{SiteFunnel, StageSites};
 pub use streamed_tail::{FinestProbabilities, StreamedTail, TailCounts};

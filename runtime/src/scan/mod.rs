@@ -4,6 +4,7 @@
 mod color_frames;
 mod color_image;
 mod depth_image;
+mod depth_profile;
 mod frame_selection;
 #[allow(clippy::module_inception)]
 mod scan;
@@ -16,6 +17,7 @@ mod up_estimate;
 
 pub use color_image::{ColorImage, ColorImageError, MAX_COLOR_FILE_BYTES, MAX_COLOR_PIXELS, linear_to_srgb, srgb_to_linear};
 pub use depth_image::{DepthEncoding, DepthImage, DepthImageError, MAX_DEPTH_PIXELS};
+pub use depth_profile::{DEPTH_PROFILE_FRAMES, DepthProfile};
 pub use frame_selection::{DEFAULT_SELECTION_SEED, FrameSelection, FrameSelectionError};
 pub use scan::{Frame, Scan, ScanError, ScanOptions, SkippedFrame};
 pub use scan_layout::ScanLayout;

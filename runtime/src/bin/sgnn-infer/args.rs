@@ -109,9 +109,23 @@ pub struct CompleteArgs {
     /// and `|` (pass either; quote it in a shell): `gap:M,reach:R`, `gap:M|reach:R`,
     /// `gap:M|reach:R,conf:P`. The geometric tests drop geometry past walls and behind
     /// observed surfaces; the network then skips what the rule would remove (every level is
-    /// pruned to its region, unless a term is `conf` alone).
-    #[arg(long, value_name = "RULE", default_value = DEFAULT_KEEP, value_parser = parse_keep)]
-    pub keep: KeepArg,
+    /// pruned to its region, unless a term is `conf` alone). Default: `gap:4|reach:0.5,conf:0.8|rise:1`
+    /// for a room, `gap:0.3` for a scan that is not one (see --domain).
+    #[arg(long, value_name = "RULE", value_parser = parse_keep)]
+    pub keep: Option<KeepArg>,
+    /// What the scan shows: `auto` (default) tells a room from an object or tabletop scan by its
+    /// frames' depth, its extent and whether a floor was seen (the summary says which and why);
+    /// `room` or `object` overrides it. The models learnt rooms: an object-scale scan is
+    /// completed conservatively (unless --keep is given: only holes bridged by observations at
+    /// most 30 cm apart, no floor laid under it).
+    #[arg(long, value_enum, default_value_t = DomainArg::Auto)]
+    pub domain: DomainArg,
+    /// Keep the completion by the bundle's calibrated acceptance instead of a rule: the most
+    /// probable completed voxels whose expected precision (mean probability of being real
+    /// surface, fitted on validation rooms) is at least P, e.g. 0.9. Needs a bundle with an
+    /// acceptance (`sgnn calibrate --acceptance --apply`).
+    #[arg(long, value_name = "P", conflicts_with_all = ["keep", "turns"])]
+    pub min_precision: Option<f32>,
     /// Complete the scene at this many quarter turns about the up axis (1–4; each turn a full
     /// network pass, so N times the network's time) and keep the voxels at least --votes of the
     /// completions predict, with their mean distance: what one pass invents and the others do
@@ -122,8 +136,9 @@ pub struct CompleteArgs {
     /// Votes a voxel needs with --turns (default: a strict majority, N / 2 + 1).
     #[arg(long, value_name = "M")]
     pub votes: Option<usize>,
-    /// Add per-vertex glTF attributes `_CONFIDENCE` (occupancy probability) and `_OBSERVED`
-    /// (1 = seen in the input, 0 = completed).
+    /// Add per-vertex glTF attributes `_CONFIDENCE` (completed surface: the bundle's calibrated
+    /// probability that it is real, or, for a bundle without one, the network's occupancy
+    /// probability; 1 on observed surface) and `_OBSERVED` (1 = seen in the input, 0 = completed).
     #[arg(long)]
     pub attributes: bool,
     /// GLB storage: `none` (float), `quantize` (KHR_mesh_quantization: 16-bit positions on 1/64
@@ -359,7 +374,18 @@ pub struct DemoArgs {
     pub raw: bool,
 }
 
-/// The default of `complete --keep`.
+/// `complete --domain`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DomainArg {
+    /// Decide from the scan.
+    Auto,
+    /// A room, whatever the scan looks like.
+    Room,
+    /// An object or tabletop, whatever the scan looks like.
+    Object,
+}
+
+/// The default of `complete --keep` for rooms.
 pub const DEFAULT_KEEP: &str = sgnn_runtime::bundle::DEFAULT_RULE;
 
 /// A completion rule, or none (`all`).

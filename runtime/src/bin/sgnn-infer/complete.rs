@@ -5,14 +5,15 @@ use std::time::Instant;
 use anyhow::Context;
 use serde_json::json;
 use sgnn_runtime::bundle::{
-    Bundle, PART_GAP_M, SiteFunnel, TurnEnsemble, annotate_blended, annotate_mesh, blend_completion, complete_parts,
+    AcceptStats, Bundle, CompletedVoxels, CompletionRule, DEFAULT_RULE, OBJECT_RULE, PART_GAP_M, SceneDomain, SceneKind, SiteFunnel,
+    TurnEnsemble, accept, annotate_blended_with, annotate_mesh_with, occupancy_probabilities, blend_completion, complete_parts,
     complete_turned, input_surface_areas, surface_areas, voxel_ratio,
 };
 use sgnn_runtime::fusion::{FusionParams, TsdfVolume, fuse_scan_multi_within};
-use sgnn_runtime::scan::{FrameSelection, Scan, ScanOptions};
+use sgnn_runtime::scan::{DepthProfile, FrameSelection, Scan, ScanOptions};
 use sgnn_runtime::tsdf::{read_tsdf, write_tsdf};
 
-use crate::args::{ColorArg, CompleteArgs, CompletedColorArg};
+use crate::args::{ColorArg, CompleteArgs, CompletedColorArg, DomainArg};
 use crate::fuse::{UpChoice, choose_up, layout, parse_intrinsics};
 use crate::mesh::{apply_budget, budget_row, extract, flatten_completed_colors, mesh_rows, write_mesh_with};
 use crate::report::{check_output, mib, peak_rss_bytes, print_rows, progress, spinner, write_summary};
@@ -46,7 +47,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let t = Instant::now();
     let mut up_choice: Option<UpChoice> = None;
     let mut color_row: Option<String> = None;
-    let (input, target, source) = if a.input.is_dir() {
+    let (input, target, source, depth) = if a.input.is_dir() {
         let voxel_size = a.voxel_size.unwrap_or(DEFAULT_OUTPUT_VOXEL_SIZE);
         let k = voxel_ratio(m.voxel_size_m, voxel_size).ok_or_else(|| {
             anyhow::anyhow!(
@@ -83,6 +84,9 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             // model-size fusion (`blend_completion`), so it is not carved a second time.
             all.push(FusionParams { voxel_size, color: rgb, carve_free_space: false, ..params });
         }
+        // How far the frames look (one of the signals of a room): a sample of the fused frames.
+        let depth = DepthProfile::of_scan(&scan, &selection.select(scan.frames.len()), params.depth_min, params.depth_max)
+            .context("reading the frames' depths")?;
         let bar = progress(quiet, "fusing");
         let mut fused = fuse_scan_multi_within(&scan, &selection, &all, up, &bundle.budget, &bar).context("fusion failed")?;
         bar.finish_and_clear();
@@ -106,7 +110,7 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
         let sizes = if k > 1 { format!("{voxel_size} m and {} m", m.voxel_size_m) } else { format!("{} m", m.voxel_size_m) };
         let stray = scan.skipped.iter().filter(|s| s.is_stray()).count();
         let stray = if stray > 0 { format!("; {stray} stray frames skipped (--keep-stray fuses them)") } else { String::new() };
-        (v, target, format!("{} ({} frames fused at {sizes}{stray})", a.input.display(), report.frames_used))
+        (v, target, format!("{} ({} frames fused at {sizes}{stray})", a.input.display(), report.frames_used), depth)
     } else {
         if a.up.is_some() {
             anyhow::bail!("--up applies to scan folders; {} was fused with its own up direction", a.input.display());
@@ -122,19 +126,55 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             );
         }
         let target = if a.raw { BlendTarget::Nothing } else { BlendTarget::InputCopy };
-        (volume, target, a.input.display().to_string())
+        (volume, target, a.input.display().to_string(), None)
+    };
+    // Room or not: the models learnt rooms, so a scan of an object or a tabletop is completed
+    // conservatively unless the user chose a rule.
+    let domain = SceneDomain::assess(&input, depth);
+    let kind = match a.domain {
+        DomainArg::Auto => domain.kind,
+        DomainArg::Room => SceneKind::Room,
+        DomainArg::Object => SceneKind::ObjectScale,
+    };
+    let keep_given = a.keep.is_some();
+    if a.min_precision.is_some() && m.acceptance.is_none() {
+        anyhow::bail!(
+            "--min-precision: {} has no calibrated acceptance (`sgnn calibrate --acceptance --apply` fits one); use a rule (--keep)",
+            a.model.display()
+        );
+    }
+    let keep = match (a.keep, a.min_precision) {
+        (Some(k), _) => k.0,
+        // The acceptance chooses from all the network predicts.
+        (None, Some(_)) => None,
+        (None, None) => CompletionRule::parse(if kind == SceneKind::Room { DEFAULT_RULE } else { OBJECT_RULE })?,
     };
     let seconds_input = t.elapsed().as_secs_f64();
     let spin = spinner(quiet, "completing");
     let t = Instant::now();
     // Surfaces far apart (≥ PART_GAP_M) are completed on grids of their own.
     let parts = match &vote {
-        Some(e) => complete_turned(&bundle, &input, a.chunk, a.keep.0.as_ref(), e),
-        None => complete_parts(&bundle, &input, a.chunk, a.keep.0.as_ref()),
+        Some(e) => complete_turned(&bundle, &input, a.chunk, keep.as_ref(), e),
+        None => complete_parts(&bundle, &input, a.chunk, keep.as_ref()),
     }
     .with_context(|| format!("completing {}", a.input.display()))?;
-    let done = parts.completion;
-    let rule = a.keep.0.zip(parts.rule);
+    let mut done = parts.completion;
+    let rule = keep.zip(parts.rule);
+    // The calibrated acceptance of the completed voxels: for --min-precision, and for the
+    // confidence of completed surface.
+    let mut accepted: Option<AcceptStats> = None;
+    let mut calibrated = None;
+    if let Some(model) = m.acceptance.as_ref().filter(|_| a.min_precision.is_some() || a.attributes) {
+        spin.set_message("acceptance");
+        let completed = CompletedVoxels::of(&done, &input, &bundle.budget).context("the acceptance's features")?;
+        let probabilities = completed.probabilities(model);
+        if let Some(p) = a.min_precision {
+            let (kept, stats) = accept(&done, &completed, &probabilities, p)?;
+            done.volume = kept;
+            accepted = Some(stats);
+        }
+        calibrated = Some(completed.probability_map(&probabilities));
+    }
     let votes = parts.vote;
     let seconds_complete = t.elapsed().as_secs_f64();
     anyhow::ensure!(
@@ -164,9 +204,14 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
     let flat = a.completed_color == CompletedColorArg::Flat && mesh.colors.is_some();
     // The attributes also mark the observed/completed boundary that simplification keeps.
     if a.attributes || a.max_triangles.is_some() || flat {
+        let network = occupancy_probabilities(&done);
+        let prob = |v: [i32; 3]| match &calibrated {
+            Some(c) => c.get(&v).copied().or_else(|| network(v)),
+            None => network(v),
+        };
         match (&fine, &blend) {
-            (Some(f), Some(b)) => annotate_blended(&mut mesh, &done, f, b),
-            _ => annotate_mesh(&mut mesh, &done, &input),
+            (Some(f), Some(b)) => annotate_blended_with(&mut mesh, &done, f, b, &prob),
+            _ => annotate_mesh_with(&mut mesh, &input, &prob),
         }
     }
     if flat {
@@ -228,6 +273,19 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             },
         ),
         ("sites", per_level.join("; ")),
+        (
+            "domain",
+            match (a.domain, kind) {
+                (DomainArg::Auto, SceneKind::Room) => domain.text(),
+                (DomainArg::Auto, SceneKind::ObjectScale) => format!(
+                    "{}: outside the model's domain (rooms), {} (--domain room completes it as a room)",
+                    domain.text(),
+                    if keep_given { "completed under the --keep rule given" } else { "completed conservatively (gap:0.3)" }
+                ),
+                (_, SceneKind::Room) => format!("a room (--domain room; the scan looks like {})", domain.text()),
+                (_, SceneKind::ObjectScale) => format!("object-scale (--domain object; the scan looks like {})", domain.text()),
+            },
+        ),
         ("up", up_choice.as_ref().map_or_else(|| "as fused in the .tsdf".into(), UpChoice::text)),
         (
             "colour",
@@ -257,7 +315,13 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
                 "completion under the rule {rule}: {} of {} predicted voxels in unobserved space removed",
                 g.removed, g.unobserved_predicted
             ),
-            None => "all the network predicts (--keep all)".into(),
+            None => match &accepted {
+                Some(s) => format!(
+                    "completion by the calibrated acceptance (--min-precision {}): {} of {} completed near-surface voxels, expected precision {:.3}, probability ≥ {:.3}; {} voxels removed",
+                    s.min_precision, s.near_surface_kept, s.near_surface_candidates, s.expected_precision, s.threshold, s.removed
+                ),
+                None => "all the network predicts (--keep all)".into(),
+            },
         },
     ));
     if let Some(v) = &votes {
@@ -322,11 +386,26 @@ pub fn run(a: CompleteArgs, quiet: bool) -> anyhow::Result<()> {
             "input_sites": done.input_sites,
             "parts": parts.parts.iter().map(|(o, d, n)| json!({"origin": o, "dims": d, "input_sites": n})).collect::<Vec<_>>(),
             "up": up_choice.as_ref().map(UpChoice::json),
+            "domain": json!({
+                "kind": kind,
+                "detected": domain.kind,
+                "forced": a.domain != DomainArg::Auto,
+                "signals": domain.signals,
+                "extent_m": domain.extent_m,
+                "largest_horizontal": domain.largest_horizontal,
+                "depth": domain.depth,
+            }),
             "occupancy_logit_threshold": m.occupancy_logit_threshold,
             "levels": funnel.stages.iter().filter_map(|s| s.level.map(|l| json!({"level": l, "candidates": s.candidates}))).collect::<Vec<_>>(),
             "sites": funnel,
             "predicted_voxels": surface,
-            "keep": rule.as_ref().map_or("all".to_string(), |(r, _)| r.to_string()),
+            "keep": match (&rule, &accepted) {
+                (Some((r, _)), _) => r.to_string(),
+                (None, Some(s)) => format!("min-precision:{}", s.min_precision),
+                (None, None) => "all".to_string(),
+            },
+            "acceptance": accepted,
+            "confidence": if calibrated.is_some() { "calibrated acceptance" } else { "network occupancy probability" },
             "rule_removed_voxels": rule.as_ref().map(|(_, g)| g.removed),
             "vote": votes,
             "triangles": mesh.triangle_count(),
