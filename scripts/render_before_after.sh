@@ -54,7 +54,7 @@ def find(d, key):
                 return r
     return None
 print(f"# {scan}, frames {frames}: `complete` with two bundles\n")
-# The up direction changes every number (2° between the gravity file and the estimate moved the
+# The up direction changes every number (1.9° between the gravity file and the estimate moved the
 # kitchen's raw completed area by 12 %, docs/evaluation.md), so the table says which it used.
 up = json.load(open(f"{tmp}/new-raw.json")).get("up") or {}
 up_text = f"up {up.get('source', '?')}: ({', '.join(f'{c:.4f}' for c in up.get('up', []))})"

@@ -1,7 +1,7 @@
-//! Room or not, through the real binary: an analytic tabletop (a bin and a box on a shelf
+//! Choosing what `complete` keeps, through the real binary. Room or not: an analytic tabletop (a bin and a box on a shelf
 //! against a wall, scanned from arm's length) is reported as outside the model's domain and
 //! completed without a floor laid under it; the demo room is reported as a room and completed
-//! under the room rule.
+//! under the room rule. And `--min-precision` with the shipped calibrated acceptance.
 
 use sgnn_runtime::geometry::Vec3;
 use sgnn_runtime::scan::{ScanLayout, ScanWriter};
@@ -99,4 +99,49 @@ fn the_demo_room_is_a_room() {
     assert!(d["depth"]["median_m"].as_f64().expect("median") > 1.0, "{d:#}");
     assert_eq!(j["keep"], sgnn_runtime::bundle::DEFAULT_RULE);
     assert!(stdout(&o).contains("a room ("), "{}", stdout(&o));
+}
+
+#[test]
+fn min_precision_through_the_binary() {
+    let dir = Scratch::new("min-precision");
+    let (scan, glb, json) = (dir.path("scan"), dir.path("done.glb"), dir.path("done.json"));
+    ok(&run_infer(&["demo", "-o", s(&dir.path("demo.glb")), "--frames", "24", "--scan-dir", s(&scan)]));
+    let model = root().join("models/default");
+    let args = ["complete", s(&scan), "-m", s(&model), "-o", s(&glb), "--voxel-size", "0.04", "--attributes", "--summary-json", s(&json)];
+    let o = run_infer(&[&args[..], &["--min-precision", "0.9"]].concat());
+    ok(&o);
+    crate::support::assert_valid_gltf(&glb);
+    let j = summary(&json);
+    assert_eq!(j["keep"], "min-precision:0.9");
+    assert_eq!(j["confidence"], "calibrated acceptance");
+    let a = &j["acceptance"];
+    let (kept, candidates) = (a["near_surface_kept"].as_u64().expect("kept"), a["near_surface_candidates"].as_u64().expect("all"));
+    assert!(kept > 0 && kept <= candidates, "{a:#}");
+    assert!(a["expected_precision"].as_f64().expect("expected") >= 0.9 - 1e-6, "{a:#}");
+    assert!(stdout(&o).contains("calibrated acceptance (--min-precision 0.9)"), "{}", stdout(&o));
+    // A stricter precision keeps no more.
+    let o = run_infer(&[&args[..], &["--min-precision", "0.97"]].concat());
+    ok(&o);
+    let strict = summary(&json);
+    assert!(strict["acceptance"]["near_surface_kept"].as_u64().expect("kept") <= kept);
+    // Bad values and a bundle without an acceptance are clear errors; --keep and it exclude each other.
+    crate::cli::fails(&run_infer(&[&args[..], &["--min-precision", "1.5"]].concat()), &["--min-precision must lie in (0, 1)"]);
+    // The shipped bundle without its acceptance (as bundles made before it are).
+    let plain = dir.path("plain");
+    std::fs::create_dir_all(&plain).expect("mkdir");
+    for f in ["dense.onnx", "sparse.safetensors"] {
+        std::fs::copy(model.join(f), plain.join(f)).expect("copy");
+    }
+    let mut manifest: serde_json::Value = summary(&model.join("manifest.json"));
+    manifest.as_object_mut().expect("object").remove("acceptance");
+    std::fs::write(plain.join("manifest.json"), serde_json::to_vec(&manifest).expect("json")).expect("write");
+    crate::cli::fails(
+        &run_infer(&["complete", s(&scan), "-m", s(&plain), "-o", s(&glb), "--min-precision", "0.9"]),
+        &["--min-precision", "no calibrated acceptance", "sgnn calibrate --acceptance --apply"],
+    );
+    // Without one, _CONFIDENCE is the network's probability, as before.
+    ok(&run_infer(&["complete", s(&scan), "-m", s(&plain), "-o", s(&glb), "--voxel-size", "0.04", "--attributes", "--summary-json", s(&json)]));
+    assert_eq!(summary(&json)["confidence"], "network occupancy probability");
+    let o = run_infer(&[&args[..], &["--min-precision", "0.9", "--keep", "all"]].concat());
+    assert_eq!(o.status.code(), Some(2), "{}", crate::support::stderr(&o));
 }

@@ -169,3 +169,67 @@ fn the_shipped_model_completes_the_demo_room() {
     assert!((cov_pruned - cov_kept).abs() <= 0.02, "the same filled floor: {cov_kept:.3} vs {cov_pruned:.3}");
     assert!(out_pruned <= 0.002, "nothing outside the room: {out_pruned:.4}");
 }
+
+/// A procedural room (seed `seed`, the generator `sgnn data generate` uses) scanned along a noisy
+/// handheld walk of 100 frames at the model's voxel size: the input (every other frame) and the
+/// room's exact ground-truth TSDF.
+fn synthetic_room(seed: u64, params: FusionParams) -> (TsdfVolume, TsdfVolume) {
+    use sgnn_runtime::SplitMix64;
+    use sgnn_runtime::scene::{RoomDescription, SensorModel, TrajectoryConfig};
+    let room = RoomDescription::generate(seed, 1.0);
+    let scene = room.scene();
+    let k = demo_camera();
+    let (lo, hi) = room.walkable();
+    let poses = TrajectoryConfig::default().handheld(lo, hi, 100, &mut SplitMix64::new(seed ^ 0x5CA7));
+    let [x, y, z] = room.size;
+    let mut integrator = Integrator::new(params, UpAlignment::NONE).expect("fusion params");
+    for (f, pose) in poses.iter().enumerate().filter(|(f, _)| f % 2 == 0) {
+        let mut noise = SplitMix64::new(seed ^ (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let image = SensorModel::default().apply(&scene.render_depth(&k, pose, 2.0 * (x + y + z)), &k, &mut noise);
+        integrator.integrate(&image, &k, pose);
+    }
+    let input = integrator.into_volume();
+    let pad = 4.0 * params.voxel_size as f64;
+    let gt = scene.ground_truth_volume(*input.grid(), params.truncation_voxels, [-pad; 3], [x + pad, y + pad, z + pad]).expect("gt");
+    (input, gt)
+}
+
+#[test]
+fn min_precision_on_synthetic_rooms_meets_its_precision() {
+    use sgnn_runtime::bundle::{CompletedVoxels, accept};
+    let bundle = Bundle::load(&default_model()).expect("models/default");
+    let model = bundle.manifest.acceptance.clone().expect("models/default ships a calibrated acceptance");
+    let m = &bundle.manifest;
+    let params = FusionParams { voxel_size: m.voxel_size_m, truncation_voxels: m.truncation_voxels, ..FusionParams::default() };
+    // Rooms of seeds no dataset of the fit used (validation: seed 11, scenes 11·1000003 + i).
+    let (mut real, mut kept, mut expected) = (0usize, 0usize, 0f64);
+    for seed in [7_000_001u64, 7_000_002] {
+        let (input, gt) = synthetic_room(seed, params);
+        let done = complete_parts(&bundle, &input, None, None).expect("complete").completion;
+        let completed = CompletedVoxels::of(&done, &input, &bundle.budget).expect("features");
+        let p = completed.probabilities(&model);
+        let (volume, stats) = accept(&done, &completed, &p, 0.9).expect("accept");
+        let mut room_real = 0;
+        for ((v, s), q) in completed.voxels.iter().zip(&completed.sdf).zip(&p) {
+            if s.abs() <= 1.0 && *q >= stats.threshold {
+                assert!(volume.sdf(*v).is_some(), "a kept voxel is in the output");
+                room_real += usize::from(gt.sdf(*v).is_some_and(|g| g.abs() <= 2.0));
+            }
+        }
+        println!(
+            "room {seed}: kept {} of {} completed near-surface voxels at p ≥ {:.3}, expected precision {:.3}, reached {:.3}",
+            stats.near_surface_kept,
+            stats.near_surface_candidates,
+            stats.threshold,
+            stats.expected_precision,
+            room_real as f64 / stats.near_surface_kept.max(1) as f64
+        );
+        assert!(stats.near_surface_kept * 2 > stats.near_surface_candidates, "it keeps most of the completion: {stats:?}");
+        real += room_real;
+        kept += stats.near_surface_kept;
+        expected += f64::from(stats.expected_precision) * stats.near_surface_kept as f64;
+    }
+    let reached = real as f64 / kept as f64;
+    println!("--min-precision 0.9 over both rooms: expected {:.3}, reached {reached:.3}", expected / kept as f64);
+    assert!(reached >= 0.85, "the precision reached is within 5 points of the 0.9 asked for: {reached:.3}");
+}
