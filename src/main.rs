@@ -319,9 +319,11 @@ fn fit_acceptance(model: &Path, data: &Path, split: &str, apply: bool, output: &
     let dirs = split_scenes(data, split)?;
     std::fs::create_dir_all(output).with_context(|| output.display().to_string())?;
     let bar = indicatif::ProgressBar::new(dirs.len() as u64).with_style(
-        indicatif::ProgressStyle::with_template("fitting the acceptance [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta} {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        indicatif::ProgressStyle::with_template(
+            "fitting the acceptance [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta} {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     let source = serde_json::json!({ "data": data.display().to_string(), "split": split, "scenes": dirs.len() });
     let fitted = sgnn::eval::fit_on_scenes(&bundle, &dirs, source, &bar)?;
@@ -529,8 +531,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     .progress_chars("=> "),
             );
             let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/poisson_baseline.py");
-            let baseline =
-                poisson.map(|python| sgnn::eval::PoissonBaseline { python, script: script.clone(), depth: poisson_depth, trims: poisson_trim.0.clone() });
+            let baseline = poisson.map(|python| sgnn::eval::PoissonBaseline {
+                python,
+                script: script.clone(),
+                depth: poisson_depth,
+                trims: poisson_trim.0.clone(),
+            });
             let mut results = Vec::new();
             for (i, d) in dirs.iter().enumerate() {
                 let name = d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| format!("scene{i}"));

@@ -355,6 +355,51 @@ fn sgnn_eval_writes_tables_and_renders() {
     let md = std::fs::read_to_string(dir.0.join("eval-100/summary.md")).expect("summary.md");
     assert!(md.contains("occupancy logit > 100"), "{md}");
 
+    // The calibrated acceptance: fitted on the validation split (the test split refused), stored
+    // with --apply, then scored by eval with the completion --min-precision keeps.
+    let fit = |split: &str, out: &std::path::Path| {
+        std::process::Command::new(sgnn)
+            .args(["calibrate", "--acceptance", "--apply", "--split", split, "-m"])
+            .arg(&copy)
+            .arg("--data")
+            .arg(&data)
+            .arg("-o")
+            .arg(out)
+            .output()
+            .expect("calibrate --acceptance")
+    };
+    let o = fit("test", &dir.0.join("acc-test"));
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("test split"));
+    let o = fit("val", &dir.0.join("acc"));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let acc: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.0.join("acc/acceptance.json")).expect("acceptance.json")).expect("json");
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(copy.join("manifest.json")).expect("manifest")).expect("json");
+    assert_eq!(manifest["acceptance"]["weights"], acc["model"]["weights"], "--apply stores the fitted model");
+    assert_eq!(manifest["acceptance"]["source"]["fitted_on"]["split"], "val");
+    let samples = acc["calibrated"]["samples"].as_u64().expect("samples");
+    assert!(samples > 0 && acc["calibrated"]["ece"].as_f64().is_some_and(|e| (0.0..=1.0).contains(&e)), "{acc:#}");
+    let o = std::process::Command::new(sgnn)
+        .args(["eval", "--min-precision", "0.8", "--renders", "0", "-m"])
+        .arg(&copy)
+        .arg("--data")
+        .arg(&data)
+        .arg("-o")
+        .arg(dir.0.join("eval-acc"))
+        .output()
+        .expect("eval");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(dir.0.join("eval-acc/summary.md")).expect("summary.md");
+    assert!(md.contains("Confidence of the completed voxels") && md.contains("| sgnn-minprec0.8 |"), "{md}");
+    let scene: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.0.join("eval-acc/scenes/scene_0002.json")).expect("scene")).expect("json");
+    let c = &scene["confidence"];
+    assert!(c["sgnn"]["calibrated"]["samples"].as_u64().is_some(), "{c:#}");
+    let kept = &c["sgnn-minprec0.8"];
+    assert!(kept["accepted"]["expected_precision"].as_f64().is_some_and(|e| e == 0.0 || e >= 0.8 - 1e-6), "{kept:#}");
+    assert!(scene["invention"]["blended-minprec0.8"]["area_m2"].as_f64().is_some(), "{}", scene["invention"]);
+
     // A checkpoint through burn and its exported bundle through the runtime give the same metrics.
     let cfg = dir.0.join("tiny.json");
     std::fs::write(

@@ -59,15 +59,20 @@ fn a_tabletop_is_not_a_room_and_gets_no_floor() {
     let d = &auto["domain"];
     assert_eq!(d["kind"], "object-scale", "{d:#}");
     assert_eq!(d["detected"], "object-scale");
-    let signals: Vec<&str> = d["signals"].as_array().expect("signals").iter().map(|s| s["signal"].as_str().expect("signal")).collect();
+    let signals: Vec<&str> =
+        d["signals"].as_array().expect("signals").iter().map(|s| s["signal"].as_str().expect("signal")).collect();
     assert_eq!(signals, ["close-depth", "small-extent", "no-floor"], "{d:#}");
     assert!(d["depth"]["median_m"].as_f64().expect("median") < 1.0, "{d:#}");
     assert!(text.contains("not a room") && text.contains("outside the model's domain"), "{text}");
     assert_eq!(auto["keep"], sgnn_runtime::bundle::OBJECT_RULE);
-    let (observed, completed) = (auto["observed_area_m2"].as_f64().expect("area"), auto["completed_area_m2"].as_f64().expect("area"));
+    let (observed, completed) =
+        (auto["observed_area_m2"].as_f64().expect("area"), auto["completed_area_m2"].as_f64().expect("area"));
     // Forced to be a room: the room rule, and whatever the model lays under the shelf.
     let (room, _) = run("room", &["--domain", "room"]);
-    assert_eq!((&room["domain"]["kind"], &room["domain"]["detected"], &room["domain"]["forced"]), (&"room".into(), &"object-scale".into(), &true.into()));
+    assert_eq!(
+        (&room["domain"]["kind"], &room["domain"]["detected"], &room["domain"]["forced"]),
+        (&"room".into(), &"object-scale".into(), &true.into())
+    );
     assert_eq!(room["keep"], sgnn_runtime::bundle::DEFAULT_RULE);
     let room_completed = room["completed_area_m2"].as_f64().expect("area");
     println!(
@@ -88,7 +93,8 @@ fn the_demo_room_is_a_room() {
     let (scan, glb, json) = (dir.path("scan"), dir.path("done.glb"), dir.path("done.json"));
     ok(&run_infer(&["demo", "-o", s(&dir.path("demo.glb")), "--frames", "24", "--scan-dir", s(&scan)]));
     let model = root().join("models/default");
-    let o = run_infer(&["complete", s(&scan), "-m", s(&model), "-o", s(&glb), "--voxel-size", "0.04", "--summary-json", s(&json)]);
+    let o =
+        run_infer(&["complete", s(&scan), "-m", s(&model), "-o", s(&glb), "--voxel-size", "0.04", "--summary-json", s(&json)]);
     ok(&o);
     let j = summary(&json);
     let d = &j["domain"];
@@ -107,7 +113,19 @@ fn min_precision_through_the_binary() {
     let (scan, glb, json) = (dir.path("scan"), dir.path("done.glb"), dir.path("done.json"));
     ok(&run_infer(&["demo", "-o", s(&dir.path("demo.glb")), "--frames", "24", "--scan-dir", s(&scan)]));
     let model = root().join("models/default");
-    let args = ["complete", s(&scan), "-m", s(&model), "-o", s(&glb), "--voxel-size", "0.04", "--attributes", "--summary-json", s(&json)];
+    let args = [
+        "complete",
+        s(&scan),
+        "-m",
+        s(&model),
+        "-o",
+        s(&glb),
+        "--voxel-size",
+        "0.04",
+        "--attributes",
+        "--summary-json",
+        s(&json),
+    ];
     let o = run_infer(&[&args[..], &["--min-precision", "0.9"]].concat());
     ok(&o);
     crate::support::assert_valid_gltf(&glb);
@@ -115,7 +133,8 @@ fn min_precision_through_the_binary() {
     assert_eq!(j["keep"], "min-precision:0.9");
     assert_eq!(j["confidence"], "calibrated acceptance");
     let a = &j["acceptance"];
-    let (kept, candidates) = (a["near_surface_kept"].as_u64().expect("kept"), a["near_surface_candidates"].as_u64().expect("all"));
+    let (kept, candidates) =
+        (a["near_surface_kept"].as_u64().expect("kept"), a["near_surface_candidates"].as_u64().expect("all"));
     assert!(kept > 0 && kept <= candidates, "{a:#}");
     assert!(a["expected_precision"].as_f64().expect("expected") >= 0.9 - 1e-6, "{a:#}");
     assert!(stdout(&o).contains("calibrated acceptance (--min-precision 0.9)"), "{}", stdout(&o));
@@ -140,7 +159,19 @@ fn min_precision_through_the_binary() {
         &["--min-precision", "no calibrated acceptance", "sgnn calibrate --acceptance --apply"],
     );
     // Without one, _CONFIDENCE is the network's probability, as before.
-    ok(&run_infer(&["complete", s(&scan), "-m", s(&plain), "-o", s(&glb), "--voxel-size", "0.04", "--attributes", "--summary-json", s(&json)]));
+    ok(&run_infer(&[
+        "complete",
+        s(&scan),
+        "-m",
+        s(&plain),
+        "-o",
+        s(&glb),
+        "--voxel-size",
+        "0.04",
+        "--attributes",
+        "--summary-json",
+        s(&json),
+    ]));
     assert_eq!(summary(&json)["confidence"], "network occupancy probability");
     let o = run_infer(&[&args[..], &["--min-precision", "0.9", "--keep", "all"]].concat());
     assert_eq!(o.status.code(), Some(2), "{}", crate::support::stderr(&o));

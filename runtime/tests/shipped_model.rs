@@ -190,7 +190,8 @@ fn synthetic_room(seed: u64, params: FusionParams) -> (TsdfVolume, TsdfVolume) {
     }
     let input = integrator.into_volume();
     let pad = 4.0 * params.voxel_size as f64;
-    let gt = scene.ground_truth_volume(*input.grid(), params.truncation_voxels, [-pad; 3], [x + pad, y + pad, z + pad]).expect("gt");
+    let gt =
+        scene.ground_truth_volume(*input.grid(), params.truncation_voxels, [-pad; 3], [x + pad, y + pad, z + pad]).expect("gt");
     (input, gt)
 }
 

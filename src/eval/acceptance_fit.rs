@@ -72,6 +72,7 @@ pub fn scene_samples(bundle: &Bundle, scene: &SceneData, rule: Option<&Completio
 
 /// Fits a logistic model to `data` by Newton's method on standardised features with a small
 /// ridge penalty; `None` if there are no samples of one of the classes.
+#[allow(clippy::needless_range_loop)] // matrix indices read as the algebra does
 pub fn fit(data: &AcceptanceData, source: BTreeMap<String, serde_json::Value>) -> Option<AcceptanceModel> {
     let n = data.labels.len();
     let positives = data.labels.iter().filter(|&&l| l).count();
@@ -158,6 +159,7 @@ pub fn fit(data: &AcceptanceData, source: BTreeMap<String, serde_json::Value>) -
 }
 
 /// Solves `a · x = b` by Gaussian elimination with partial pivoting; `None` if singular.
+#[allow(clippy::needless_range_loop)] // matrix indices read as the algebra does
 fn solve<const D: usize>(mut a: [[f64; D]; D], mut b: [f64; D]) -> Option<[f64; D]> {
     for c in 0..D {
         let p = (c..D).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
@@ -373,7 +375,12 @@ pub struct ConfidenceCheck {
 }
 
 /// [`ConfidenceCheck`] of the voxels `done` completed where `input` saw nothing, against `gt`.
-pub fn score_confidence(done: &Completion, input: &TsdfVolume, gt: &TsdfVolume, bundle: &Bundle) -> Result<ConfidenceCheck, String> {
+pub fn score_confidence(
+    done: &Completion,
+    input: &TsdfVolume,
+    gt: &TsdfVolume,
+    bundle: &Bundle,
+) -> Result<ConfidenceCheck, String> {
     let completed = CompletedVoxels::of(done, input, &bundle.budget).map_err(|e| e.to_string())?;
     let data = label(&completed, gt);
     let calibrated = bundle.manifest.acceptance.as_ref().map(|m| {

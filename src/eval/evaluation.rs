@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use sgnn_runtime::bundle::{
-    Bundle, Completion, CompletionRule, TurnEnsemble, blend_completion, complete_parts, complete_turned, complete_volume, predicted_volume,
-    scene_input,
+    Bundle, Completion, CompletionRule, TurnEnsemble, blend_completion, complete_parts, complete_turned, complete_volume,
+    predicted_volume, scene_input,
 };
 
 use crate::model::Sgnn;
@@ -125,7 +125,9 @@ impl Completer<'_> {
             Completer::Bundle(b) => complete_parts(b, input, None, Some(rule))
                 .map(|d| (d.completion.volume.clone(), Some(d.completion)))
                 .map_err(|e| e.to_string()),
-            Completer::Burn(..) => rule.apply(pred, input, &Default::default()).map(|(v, _)| (v, None)).map_err(|e| e.to_string()),
+            Completer::Burn(..) => {
+                rule.apply(pred, input, &Default::default()).map(|(v, _)| (v, None)).map_err(|e| e.to_string())
+            }
             Completer::Turned(b, e) => {
                 complete_turned(b, input, None, Some(rule), e).map(|d| (d.completion.volume, None)).map_err(|e| e.to_string())
             }
@@ -324,8 +326,8 @@ pub fn evaluate_scene(
         }
         let unpruned = &confidence_of[0].1;
         for &p in min_precisions {
-            let (kept, check) =
-                super::acceptance_fit::keep_min_precision(unpruned, &scene.input, scene.gt.as_ref(), b, p).map_err(|e| scene.err(e))?;
+            let (kept, check) = super::acceptance_fit::keep_min_precision(unpruned, &scene.input, scene.gt.as_ref(), b, p)
+                .map_err(|e| scene.err(e))?;
             let name = format!("minprec{p}");
             let mk = marching_cubes(&kept).map_err(|e| scene.err(e.to_string()))?;
             scene.score(&format!("sgnn-{name}"), &kept, Some(&mk), tau, &mut out);
@@ -465,7 +467,8 @@ fn confidence_table(scenes: &[&SceneEval]) -> String {
          calibrated ECE |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for m in ms {
-        let get = |f: &dyn Fn(&super::ConfidenceCheck) -> Option<f64>| mean(scenes.iter().map(|s| s.confidence.get(&m).and_then(f)));
+        let get =
+            |f: &dyn Fn(&super::ConfidenceCheck) -> Option<f64>| mean(scenes.iter().map(|s| s.confidence.get(&m).and_then(f)));
         t.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             table_cell(&m),

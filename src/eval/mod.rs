@@ -11,15 +11,14 @@ mod surface_metrics;
 
 pub use acceptance_fit::{
     AcceptanceData, ConfidenceCheck, ConfidenceMetrics, FittedAcceptance, LABEL_VOXELS, auroc, ece, fit, fit_on_scenes,
-    keep_min_precision, label, scene_samples,
-    score_confidence,
+    keep_min_precision, label, scene_samples, score_confidence,
 };
 pub use calibration::{CalibrateError, Calibration, Objective, ThresholdResult, calibrate, calibration_table, threshold_result};
 pub use distance_metrics::{DistanceMetrics, Reference, distance_metrics, unsigned_distance};
 pub use evaluation::{Completer, EvalError, SceneData, SceneEval, evaluate_scene, summary_table};
 pub use invention_metrics::{
-    Facing, InventionMetrics, Region, RegionRecall, RegionShare, ScanAgreement, VoxelAgreement, invention_metrics, scan_agreement,
-    voxel_agreement,
+    Facing, InventionMetrics, Region, RegionRecall, RegionShare, ScanAgreement, VoxelAgreement, invention_metrics,
+    scan_agreement, voxel_agreement,
 };
 pub use poisson_baseline::{DEFAULT_POISSON_TRIMS, PoissonBaseline, PoissonVariant, trim_by_density, trim_name};
 pub use surface_metrics::{MAX_DISTANCE_VOXELS, SurfaceMetrics, surface_metrics};

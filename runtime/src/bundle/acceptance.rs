@@ -19,10 +19,10 @@ use std::collections::BTreeMap;
 
 use rustc_hash::FxHashMap;
 
+use super::Completion;
 use super::completion::occupancy_probabilities;
 use super::completion_rule::{CompletionRuleError, RuleKind};
 use super::line_sweep::{BoxGrid, FREE, UNOBSERVED, passes};
-use super::Completion;
 use crate::fusion::{BLOCK_VOXELS, TsdfVolume, VoxelValue, voxel_of};
 
 /// The acceptance model format this runtime reads.
@@ -226,9 +226,8 @@ fn steps_from_observed(voxels: &[[i32; 3]], states: &[u8], grid: &BoxGrid) -> Ve
     let index: FxHashMap<[i32; 3], u32> = voxels.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
     let hi = [0, 1, 2].map(|k| grid.lo[k] + grid.dims[k] as i32 - 1);
     let inside = |w: [i32; 3]| (0..3).all(|k| w[k] >= grid.lo[k] && w[k] <= hi[k]);
-    let neighbours = |v: [i32; 3]| {
-        (0..27).filter(|&o| o != 13).map(move |o| [v[0] + o % 3 - 1, v[1] + (o / 3) % 3 - 1, v[2] + o / 9 - 1])
-    };
+    let neighbours =
+        |v: [i32; 3]| (0..27).filter(|&o| o != 13).map(move |o| [v[0] + o % 3 - 1, v[1] + (o / 3) % 3 - 1, v[2] + o / 9 - 1]);
     let mut steps = vec![MAX_STEPS; voxels.len()];
     let mut frontier: Vec<u32> = Vec::new();
     for (i, &v) in voxels.iter().enumerate() {
@@ -320,8 +319,7 @@ pub fn accept(
     if !(min_precision > 0.0 && min_precision < 1.0) {
         return Err(AcceptanceError::Precision(min_precision));
     }
-    let near: Vec<f32> =
-        completed.sdf.iter().zip(probabilities).filter(|(s, _)| s.abs() <= 1.0).map(|(_, &p)| p).collect();
+    let near: Vec<f32> = completed.sdf.iter().zip(probabilities).filter(|(s, _)| s.abs() <= 1.0).map(|(_, &p)| p).collect();
     let (threshold, kept_near, expected) = precision_threshold(&near, min_precision);
     let index: FxHashMap<[i32; 3], usize> = completed.voxels.iter().enumerate().map(|(i, &v)| (v, i)).collect();
     let keeps = |i: usize| kept_near > 0 && probabilities[i] >= threshold;

@@ -32,8 +32,8 @@ pub use blend::{BlendError, BlendStats, annotate_blended, annotate_blended_with,
 pub use bundle::{Bundle, BundleError, validate_plan};
 pub use chunked::{chunk_layout, complete_volume_chunked};
 pub use completion::{
-    CompleteError, Completion, RULE_STAGE, SceneInput, SurfaceAreas, annotate_mesh, annotate_mesh_with, complete_volume, occupancy_probabilities, input_surface_areas,
-    predicted_volume, scene_input, surface_areas,
+    CompleteError, Completion, RULE_STAGE, SceneInput, SurfaceAreas, annotate_mesh, annotate_mesh_with, complete_volume,
+    input_surface_areas, occupancy_probabilities, predicted_volume, scene_input, surface_areas,
 };
 pub use completion_rule::{
     CompletionRule, CompletionRuleError, DEFAULT_RULE, LINE_DIRECTIONS, MAX_RULE_VOXELS, RULE_BYTES_PER_THREAD_VOXEL,
@@ -51,8 +51,8 @@ pub use manifest::{
 pub use program::Program;
 pub use rotation_ensemble::{TurnEnsemble, VoteStats, complete_turned, turn_volume, turn_voxel};
 pub use scene_domain::{
-    DomainSignal, FLOOR_MIN_AREA_M2, FLOOR_MIN_SPAN_M, HorizontalSurface, OBJECT_RULE, ROOM_MIN_EXTENT_M, ROOM_MIN_MEDIAN_DEPTH_M,
-    SceneDomain, SceneKind,
+    DomainSignal, FLOOR_MIN_AREA_M2, FLOOR_MIN_SPAN_M, HorizontalSurface, OBJECT_RULE, ROOM_MIN_EXTENT_M,
+    ROOM_MIN_MEDIAN_DEPTH_M, SceneDomain, SceneKind,
 };
 pub use scene_parts::{PART_GAP_M, PartsCompletion, PartsError, complete_parts, split_parts};
 pub use site_funnel::{SiteFunnel, StageSites};

@@ -79,10 +79,9 @@ impl std::fmt::Display for DomainSignal {
             DomainSignal::SmallExtent { longest_m } => {
                 write!(f, "observed surface {longest_m:.2} m across (rooms: ≥ {ROOM_MIN_EXTENT_M} m)")
             }
-            DomainSignal::NoFloor { largest_m2 } => write!(
-                f,
-                "no floor seen (largest upward-facing surface {largest_m2:.2} m², a floor: ≥ {FLOOR_MIN_AREA_M2} m²)"
-            ),
+            DomainSignal::NoFloor { largest_m2 } => {
+                write!(f, "no floor seen (largest upward-facing surface {largest_m2:.2} m², a floor: ≥ {FLOOR_MIN_AREA_M2} m²)")
+            }
         }
     }
 }

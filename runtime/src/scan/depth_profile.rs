@@ -40,7 +40,9 @@ impl DepthProfile {
             let image = scan.load_depth(frame)?;
             let pixels = image.depth.len();
             let step = (pixels / PIXELS_PER_FRAME).max(1);
-            depths.extend(image.depth.iter().step_by(step).copied().filter(|d| d.is_finite() && *d >= depth_min && *d <= depth_max));
+            depths.extend(
+                image.depth.iter().step_by(step).copied().filter(|d| d.is_finite() && *d >= depth_min && *d <= depth_max),
+            );
         }
         Ok(DepthProfile::of_depths(take, depths))
     }

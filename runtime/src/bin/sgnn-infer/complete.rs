@@ -5,9 +5,9 @@ use std::time::Instant;
 use anyhow::Context;
 use serde_json::json;
 use sgnn_runtime::bundle::{
-    AcceptStats, Bundle, CompletedVoxels, CompletionRule, DEFAULT_RULE, OBJECT_RULE, PART_GAP_M, SceneDomain, SceneKind, SiteFunnel,
-    TurnEnsemble, accept, annotate_blended_with, annotate_mesh_with, occupancy_probabilities, blend_completion, complete_parts,
-    complete_turned, input_surface_areas, surface_areas, voxel_ratio,
+    AcceptStats, Bundle, CompletedVoxels, CompletionRule, DEFAULT_RULE, OBJECT_RULE, PART_GAP_M, SceneDomain, SceneKind,
+    SiteFunnel, TurnEnsemble, accept, annotate_blended_with, annotate_mesh_with, blend_completion, complete_parts,
+    complete_turned, input_surface_areas, occupancy_probabilities, surface_areas, voxel_ratio,
 };
 use sgnn_runtime::fusion::{FusionParams, TsdfVolume, fuse_scan_multi_within};
 use sgnn_runtime::scan::{DepthProfile, FrameSelection, Scan, ScanOptions};
