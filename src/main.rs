@@ -157,6 +157,10 @@ enum Command {
         /// --thresholds and --objective do not apply.
         #[arg(long)]
         acceptance: bool,
+        /// With --acceptance: also fit on the completion under this rule (e.g. the default
+        /// `gap:4|reach:0.5,conf:0.8|rise:1`, whose `_CONFIDENCE` it then rates); repeatable.
+        #[arg(long, requires = "acceptance", value_parser = parse_rule)]
+        rule: Vec<sgnn::runtime::bundle::CompletionRule>,
         /// Write the best threshold (or the fitted acceptance) into the bundle's manifest.json,
         /// with the provenance.
         #[arg(long)]
@@ -313,7 +317,14 @@ fn split_scenes(data: &std::path::Path, split: &str) -> anyhow::Result<Vec<PathB
 
 /// `sgnn calibrate --acceptance`: fits the acceptance on the `split` scenes of `data`, writes
 /// acceptance.md / acceptance.json to `output` and, with `apply`, the model into the bundle.
-fn fit_acceptance(model: &Path, data: &Path, split: &str, apply: bool, output: &Path) -> anyhow::Result<()> {
+fn fit_acceptance(
+    model: &Path,
+    data: &Path,
+    split: &str,
+    rules: &[sgnn::runtime::bundle::CompletionRule],
+    apply: bool,
+    output: &Path,
+) -> anyhow::Result<()> {
     let t0 = std::time::Instant::now();
     let mut bundle = sgnn::runtime::bundle::Bundle::load(model)?;
     let dirs = split_scenes(data, split)?;
@@ -326,7 +337,7 @@ fn fit_acceptance(model: &Path, data: &Path, split: &str, apply: bool, output: &
         .progress_chars("=> "),
     );
     let source = serde_json::json!({ "data": data.display().to_string(), "split": split, "scenes": dirs.len() });
-    let fitted = sgnn::eval::fit_on_scenes(&bundle, &dirs, source, &bar)?;
+    let fitted = sgnn::eval::fit_on_scenes(&bundle, &dirs, rules, source, &bar)?;
     bar.finish_and_clear();
     let md = format!(
         "# Calibrated acceptance of {}\n\n{} `{split}` scenes of {}, {:.1} s.\n\n{}",
@@ -597,13 +608,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("{md}");
             Ok(())
         }
-        Command::Calibrate { model, data, split, thresholds, objective, acceptance, apply, output } => {
+        Command::Calibrate { model, data, split, thresholds, objective, acceptance, rule, apply, output } => {
             anyhow::ensure!(
                 split != "test",
                 "--split test: calibrating on the test split would tune on the numbers it reports; use the validation split"
             );
             if acceptance {
-                return fit_acceptance(&model, &data, &split, apply, &output);
+                return fit_acceptance(&model, &data, &split, &rule, apply, &output);
             }
             let t0 = std::time::Instant::now();
             let mut bundle = sgnn::runtime::bundle::Bundle::load(&model)?;

@@ -11,9 +11,10 @@ use std::collections::BTreeMap;
 
 use sgnn_runtime::bundle::{
     ACCEPTANCE_FEATURES, ACCEPTANCE_VERSION, AcceptStats, AcceptanceModel, Bundle, CompletedVoxels, Completion, CompletionRule,
-    FEATURES, accept, complete_parts,
+    FEATURES, accept, annotate_blended_with, blend_completion, complete_parts, occupancy_probabilities,
 };
 use sgnn_runtime::fusion::TsdfVolume;
+use sgnn_runtime::mesh::{TriMesh, TriangleDistance, marching_cubes};
 
 use super::{EvalError, SceneData};
 use indicatif::ProgressBar;
@@ -262,12 +263,16 @@ impl ConfidenceMetrics {
 pub struct FittedAcceptance {
     /// The model (its `source` holds these figures too).
     pub model: AcceptanceModel,
-    /// The network's own probability on the samples.
+    /// The completions its samples came from: `unpruned`, then each rule.
+    pub completions: Vec<String>,
+    /// The network's own probability on all the samples.
     pub raw: ConfidenceMetrics,
     /// The fitted model on the samples it was fitted on.
     pub calibrated: ConfidenceMetrics,
-    /// The 2-fold cross-validated model on the samples each fold held out (`None` for one scene).
-    pub cross_validated: Option<ConfidenceMetrics>,
+    /// 2-fold cross-validated by scene, scored on each completion's samples: (fitted on, scored
+    /// on, metrics), for the model fitted on every completion and, with rules, on the unpruned
+    /// one alone (empty for one scene).
+    pub cross_validated: Vec<(String, String, ConfidenceMetrics)>,
     /// Samples per scene.
     pub scenes: Vec<(String, usize)>,
 }
@@ -287,13 +292,15 @@ impl FittedAcceptance {
             )
         };
         let mut t = format!(
-            "Completed voxels near the predicted surface where the input saw nothing, real if the GT surface lies within \
-             {LABEL_VOXELS} voxels.\n\n| confidence | voxels | real | mean | AUROC | ECE |\n|---|---|---|---|---|---|\n"
+            "Completed voxels near the predicted surface where the input saw nothing (of the completions: {}), real if the \
+             GT surface lies within {LABEL_VOXELS} voxels.\n\n| confidence | voxels | real | mean | AUROC | ECE |\n\
+             |---|---|---|---|---|---|\n",
+            self.completions.join(", ")
         );
         t.push_str(&row("network occupancy probability", &self.raw));
         t.push_str(&row("acceptance (fitted on these)", &self.calibrated));
-        if let Some(cv) = &self.cross_validated {
-            t.push_str(&row("acceptance, 2-fold cross-validated by scene", cv));
+        for (fitted, scored, m) in &self.cross_validated {
+            t.push_str(&row(&format!("2-fold by scene: fitted on {fitted}, scored on {scored}").replace('|', "\\|"), m));
         }
         t.push_str("\n| feature | weight |\n|---|---|\n");
         for (f, w) in self.model.features.iter().zip(&self.model.weights) {
@@ -304,62 +311,82 @@ impl FittedAcceptance {
     }
 }
 
-/// Fits the acceptance on the synthetic scenes `dirs`, completed by `bundle` with nothing
-/// pruned (as `--min-precision` runs it); `source` goes into the model's provenance.
+/// The samples of `sources` (indices into each scene's list) of the scenes of one parity.
+fn gather(per_scene: &[Vec<AcceptanceData>], sources: &[usize], parity: Option<usize>) -> AcceptanceData {
+    let mut d = AcceptanceData::default();
+    for (i, scene) in per_scene.iter().enumerate() {
+        if parity.is_none_or(|p| i % 2 == p) {
+            for &k in sources {
+                d.extend(scene[k].clone());
+            }
+        }
+    }
+    d
+}
+
+/// Fits the acceptance on the synthetic scenes `dirs`, on the voxels of the network's unpruned
+/// completion (what `--min-precision` runs) and of its completion under each of `rules` (what
+/// `_CONFIDENCE` then rates); `source` goes into the model's provenance.
 pub fn fit_on_scenes(
     bundle: &Bundle,
     dirs: &[PathBuf],
+    rules: &[CompletionRule],
     source: serde_json::Value,
     bar: &ProgressBar,
 ) -> Result<FittedAcceptance, EvalError> {
-    let mut per_scene = Vec::with_capacity(dirs.len());
+    let mut per_scene: Vec<Vec<AcceptanceData>> = Vec::with_capacity(dirs.len());
     let mut names = Vec::with_capacity(dirs.len());
     for d in dirs {
         let name = d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         bar.set_message(name.clone());
         let scene = SceneData::load(d)?;
-        per_scene.push(scene_samples(bundle, &scene, None)?);
+        let mut sources = vec![scene_samples(bundle, &scene, None)?];
+        for r in rules {
+            sources.push(scene_samples(bundle, &scene, Some(r))?);
+        }
+        per_scene.push(sources);
         names.push(name);
         bar.inc(1);
     }
-    let mut all = AcceptanceData::default();
-    for s in &per_scene {
-        all.extend(s.clone());
-    }
+    let completions: Vec<String> = std::iter::once("unpruned".to_string()).chain(rules.iter().map(|r| r.to_string())).collect();
+    let every: Vec<usize> = (0..completions.len()).collect();
+    let all = gather(&per_scene, &every, None);
     let nothing = |what: &str| EvalError::Scene { path: dirs.first().cloned().unwrap_or_default(), what: what.into() };
     let mut model =
         fit(&all, BTreeMap::new()).ok_or_else(|| nothing("the completed voxels are all real or all invented: nothing to fit"))?;
     let calibrated = ConfidenceMetrics::of(&all.features.iter().map(|f| model.probability(f)).collect::<Vec<_>>(), &all.labels);
     let raw = ConfidenceMetrics::of(&all.raw_probabilities(), &all.labels);
-    // 2-fold by scene: even-indexed scenes against odd-indexed ones.
-    let cross_validated = (per_scene.len() >= 2).then(|| {
-        let fold = |parity: usize| {
-            let mut d = AcceptanceData::default();
-            for (i, s) in per_scene.iter().enumerate() {
-                if i % 2 == parity {
-                    d.extend(s.clone());
-                }
-            }
-            d
-        };
-        let (even, odd) = (fold(0), fold(1));
-        let (mut p, mut l) = (Vec::new(), Vec::new());
-        for (train, test) in [(&even, &odd), (&odd, &even)] {
-            let m = fit(train, BTreeMap::new())?;
-            p.extend(test.features.iter().map(|f| m.probability(f)));
-            l.extend(test.labels.iter().copied());
+    // 2-fold by scene: fitted on the even-indexed scenes, scored on the odd-indexed ones, and back.
+    let mut cross_validated = Vec::new();
+    if per_scene.len() >= 2 {
+        let mut fitted_on: Vec<(String, Vec<usize>)> = vec![("every completion".into(), every.clone())];
+        if !rules.is_empty() {
+            fitted_on.push(("the unpruned one".into(), vec![0]));
         }
-        Some(ConfidenceMetrics::of(&p, &l))
-    });
-    let cross_validated = cross_validated.flatten();
+        for (label, train) in &fitted_on {
+            let models = [
+                fit(&gather(&per_scene, train, Some(0)), BTreeMap::new()),
+                fit(&gather(&per_scene, train, Some(1)), BTreeMap::new()),
+            ];
+            let [Some(m0), Some(m1)] = models else { continue };
+            for (k, scored) in completions.iter().enumerate() {
+                let (mut p, mut l) = (Vec::new(), Vec::new());
+                for (m, parity) in [(&m0, 1), (&m1, 0)] {
+                    let test = gather(&per_scene, &[k], Some(parity));
+                    p.extend(test.features.iter().map(|f| m.probability(f)));
+                    l.extend(test.labels);
+                }
+                cross_validated.push((label.clone(), scored.clone(), ConfidenceMetrics::of(&p, &l)));
+            }
+        }
+    }
     model.source.insert("fitted_on".into(), source);
+    model.source.insert("completions".into(), serde_json::json!(completions));
     model.source.insert("label".into(), serde_json::json!(format!("GT surface within {LABEL_VOXELS} voxels")));
     model.source.insert("in_sample".into(), serde_json::to_value(calibrated).unwrap_or_default());
-    if let Some(cv) = &cross_validated {
-        model.source.insert("cross_validated".into(), serde_json::to_value(cv).unwrap_or_default());
-    }
-    let scenes = names.into_iter().zip(per_scene.iter().map(|s| s.labels.len())).collect();
-    Ok(FittedAcceptance { model, raw, calibrated, cross_validated, scenes })
+    model.source.insert("cross_validated".into(), serde_json::to_value(&cross_validated).unwrap_or_default());
+    let scenes = names.into_iter().zip(per_scene.iter().map(|s| s.iter().map(|d| d.labels.len()).sum())).collect();
+    Ok(FittedAcceptance { model, completions, raw, calibrated, cross_validated, scenes })
 }
 
 /// A completion's confidence against the GT: the network's own probability and the bundle's
@@ -372,6 +399,60 @@ pub struct ConfidenceCheck {
     pub calibrated: Option<ConfidenceMetrics>,
     /// For a completion kept by `--min-precision`: what it kept.
     pub accepted: Option<AcceptStats>,
+    /// Over the completed vertices of the blended mesh `complete` writes (`_OBSERVED` = 0; real:
+    /// within [`LABEL_VOXELS`] of the GT mesh): the `_CONFIDENCE` without and with the
+    /// acceptance. Absent in summaries written before it existed.
+    #[serde(default)]
+    pub vertices: Option<VertexConfidence>,
+}
+
+/// [`ConfidenceCheck::vertices`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct VertexConfidence {
+    /// The network's occupancy probability (`_CONFIDENCE` of a bundle without an acceptance).
+    pub raw: ConfidenceMetrics,
+    /// The calibrated acceptance (`_CONFIDENCE` of a bundle with one).
+    pub calibrated: Option<ConfidenceMetrics>,
+}
+
+/// The `_CONFIDENCE` of the completed vertices of `done` blended into `input` (as `complete`
+/// writes it at the model's voxel size), against the GT mesh `gt_mesh`.
+pub fn vertex_confidence(
+    done: &Completion,
+    input: &TsdfVolume,
+    gt_mesh: &TriMesh,
+    bundle: &Bundle,
+) -> Result<VertexConfidence, String> {
+    let mut blended = input.clone();
+    let stats = blend_completion(&mut blended, &done.volume, input).map_err(|e| e.to_string())?;
+    let mesh = marching_cubes(&blended).map_err(|e| e.to_string())?;
+    let vs = input.grid().voxel_size;
+    let near_gt = TriangleDistance::new(gt_mesh, vs);
+    let max = f64::from(3.0 * LABEL_VOXELS * vs);
+    let network = occupancy_probabilities(done);
+    let score = |prob: &dyn Fn([i32; 3]) -> Option<f32>| {
+        let mut m = mesh.clone();
+        annotate_blended_with(&mut m, done, &blended, &stats, prob);
+        let get = |name: &str| m.scalars.iter().find(|(n, _)| n == name).map(|(_, v)| v.clone()).unwrap_or_default();
+        let (confidence, observed) = (get("CONFIDENCE"), get("OBSERVED"));
+        let (mut p, mut l) = (Vec::new(), Vec::new());
+        for ((pos, c), o) in m.positions.iter().zip(&confidence).zip(&observed) {
+            if *o < 0.5 {
+                p.push(*c);
+                l.push(near_gt.nearest(*pos, max) <= f64::from(LABEL_VOXELS * vs));
+            }
+        }
+        ConfidenceMetrics::of(&p, &l)
+    };
+    let calibrated = match &bundle.manifest.acceptance {
+        Some(model) => {
+            let completed = CompletedVoxels::of(done, input, &bundle.budget).map_err(|e| e.to_string())?;
+            let map = completed.probability_map(&completed.probabilities(model));
+            Some(score(&|v| map.get(&v).copied().or_else(|| network(v))))
+        }
+        None => None,
+    };
+    Ok(VertexConfidence { raw: score(&network), calibrated })
 }
 
 /// [`ConfidenceCheck`] of the voxels `done` completed where `input` saw nothing, against `gt`.
@@ -387,7 +468,12 @@ pub fn score_confidence(
         let p: Vec<f32> = data.features.iter().map(|f| m.probability(f)).collect();
         ConfidenceMetrics::of(&p, &data.labels)
     });
-    Ok(ConfidenceCheck { raw: ConfidenceMetrics::of(&data.raw_probabilities(), &data.labels), calibrated, accepted: None })
+    Ok(ConfidenceCheck {
+        raw: ConfidenceMetrics::of(&data.raw_probabilities(), &data.labels),
+        calibrated,
+        accepted: None,
+        vertices: None,
+    })
 }
 
 /// What `complete --min-precision p` keeps of the unpruned completion `done` of `input`, and,
@@ -422,6 +508,7 @@ pub fn keep_min_precision(
             raw: ConfidenceMetrics::of(&data.raw_probabilities(), &data.labels),
             calibrated: Some(ConfidenceMetrics::of(&cal, &data.labels)),
             accepted: Some(stats),
+            vertices: None,
         }
     });
     Ok((kept, check))

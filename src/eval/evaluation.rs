@@ -320,7 +320,11 @@ pub fn evaluate_scene(
         confidence_of.insert(0, ("sgnn".to_string(), done));
         if let Some(gt) = &scene.gt {
             for (name, d) in &confidence_of {
-                let c = super::acceptance_fit::score_confidence(d, &scene.input, gt, b).map_err(|e| scene.err(e))?;
+                let mut c = super::acceptance_fit::score_confidence(d, &scene.input, gt, b).map_err(|e| scene.err(e))?;
+                if let Some(mg) = mg {
+                    c.vertices =
+                        Some(super::acceptance_fit::vertex_confidence(d, &scene.input, mg, b).map_err(|e| scene.err(e))?);
+                }
                 out.confidence.insert(name.clone(), c);
             }
         }
@@ -463,14 +467,16 @@ fn confidence_table(scenes: &[&SceneEval]) -> String {
         "Confidence of the completed voxels (near the predicted surface, where the input saw nothing) against the GT \
          (real = GT surface within 2 voxels): the network's occupancy probability and the calibrated acceptance; for \
          `sgnn-minprecP`, the voxels `--min-precision P` kept (expected = their mean acceptance, real = the precision \
-         reached)\n\n| method | voxels | real | raw mean | raw AUROC | raw ECE | calibrated mean | calibrated AUROC | \
-         calibrated ECE |\n|---|---|---|---|---|---|---|---|---|\n",
+         reached; vertices: the `_CONFIDENCE` of the completed vertices of the blended mesh, real within 2 voxels of the GT \
+         mesh)\n\n| method | voxels | real | raw mean | raw AUROC | raw ECE | calibrated mean | calibrated AUROC | \
+         calibrated ECE | vertices | real | raw AUROC | calibrated AUROC | calibrated ECE |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for m in ms {
         let get =
             |f: &dyn Fn(&super::ConfidenceCheck) -> Option<f64>| mean(scenes.iter().map(|s| s.confidence.get(&m).and_then(f)));
         t.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             table_cell(&m),
             get(&|c| Some(c.raw.samples as f64)).map_or("–".into(), |v| format!("{v:.0}")),
             percent(get(&|c| Some(c.raw.real_share))),
@@ -480,6 +486,11 @@ fn confidence_table(scenes: &[&SceneEval]) -> String {
             cell(get(&|c| c.calibrated.map(|k| k.mean))),
             cell(get(&|c| c.calibrated.and_then(|k| k.auroc))),
             cell(get(&|c| c.calibrated.and_then(|k| k.ece))),
+            get(&|c| c.vertices.map(|v| v.raw.samples as f64)).map_or("–".into(), |v| format!("{v:.0}")),
+            percent(get(&|c| c.vertices.map(|v| v.raw.real_share))),
+            cell(get(&|c| c.vertices.and_then(|v| v.raw.auroc))),
+            cell(get(&|c| c.vertices.and_then(|v| v.calibrated).and_then(|k| k.auroc))),
+            cell(get(&|c| c.vertices.and_then(|v| v.calibrated).and_then(|k| k.ece))),
         ));
     }
     t.push('\n');
