@@ -158,6 +158,19 @@ fn min_precision_through_the_binary() {
         &run_infer(&["complete", s(&scan), "-m", s(&plain), "-o", s(&glb), "--min-precision", "0.9"]),
         &["--min-precision", "no calibrated acceptance", "sgnn calibrate --acceptance --apply"],
     );
+    let info = |b: &std::path::Path| stdout(&run_infer(&["info", s(b)]));
+    assert!(info(&model).contains("calibrated, 13 features, fitted on 12 val scenes"), "{}", info(&model));
+    assert!(info(&plain).contains("none (_CONFIDENCE is the network's probability"), "{}", info(&plain));
+    // An acceptance this runtime cannot use is refused when the bundle loads, naming the field.
+    let mut bad = summary(&model.join("manifest.json"));
+    bad["acceptance"]["features"][0] = "tilt".into();
+    let broken = dir.path("broken");
+    std::fs::create_dir_all(&broken).expect("mkdir");
+    for f in ["dense.onnx", "sparse.safetensors"] {
+        std::fs::copy(model.join(f), broken.join(f)).expect("copy");
+    }
+    std::fs::write(broken.join("manifest.json"), serde_json::to_vec(&bad).expect("json")).expect("write");
+    crate::cli::fails(&run_infer(&["info", s(&broken)]), &["manifest.json", "acceptance model", "features"]);
     // Without one, _CONFIDENCE is the network's probability, as before.
     ok(&run_infer(&[
         "complete",

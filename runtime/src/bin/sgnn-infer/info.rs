@@ -63,6 +63,22 @@ fn bundle_info(a: &InfoArgs) -> anyhow::Result<()> {
                 "no (the TSDF band only)".into()
             },
         ),
+        (
+            "acceptance",
+            match &m.acceptance {
+                Some(acc) => {
+                    let on = acc.source.get("fitted_on");
+                    let field = |k: &str| on.and_then(|o| o.get(k)).map_or("?".to_string(), |v| v.to_string().replace('"', ""));
+                    format!(
+                        "calibrated, {} features, fitted on {} {} scenes: _CONFIDENCE and --min-precision",
+                        acc.features.len(),
+                        field("scenes"),
+                        field("split")
+                    )
+                }
+                None => "none (_CONFIDENCE is the network's probability; no --min-precision)".into(),
+            },
+        ),
         ("grid multiple", format!("{} voxels", b.size_multiple())),
         ("files", files.join(", ")),
     ];
