@@ -355,12 +355,18 @@ fn fit_acceptance(
     println!("{md}");
     if apply {
         bundle.manifest.acceptance = Some(fitted.model);
-        let p = model.join("manifest.json");
-        let text = serde_json::to_string_pretty(&bundle.manifest)?;
-        sgnn::runtime::atomic_write_bytes(&p, text.as_bytes()).with_context(|| p.display().to_string())?;
+        let p = write_manifest(model, &bundle.manifest)?;
         println!("wrote the acceptance into {}", p.display());
     }
     Ok(())
+}
+
+/// Replaces the bundle folder `model`'s manifest.json (atomically) with `m`; returns its path.
+fn write_manifest(model: &Path, m: &sgnn::runtime::bundle::Manifest) -> anyhow::Result<PathBuf> {
+    let p = model.join("manifest.json");
+    let text = serde_json::to_string_pretty(m)?;
+    sgnn::runtime::atomic_write_bytes(&p, text.as_bytes()).with_context(|| p.display().to_string())?;
+    Ok(p)
 }
 
 /// `sgnn eval --poisson-trim`: density quantiles in (0, 1), or none.
@@ -657,9 +663,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                         "previous": previous,
                     }),
                 );
-                let p = model.join("manifest.json");
-                let text = serde_json::to_string_pretty(m)?;
-                sgnn::runtime::atomic_write_bytes(&p, text.as_bytes()).with_context(|| p.display().to_string())?;
+                let p = write_manifest(&model, m)?;
                 println!("wrote occupancy_logit_threshold {} into {}", cal.best, p.display());
             }
             Ok(())

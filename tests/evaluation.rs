@@ -312,9 +312,11 @@ fn sgnn_eval_writes_tables_and_renders() {
     for f in ["manifest.json", "dense.onnx", "sparse.safetensors"] {
         std::fs::copy(bundle.join(f), copy.join(f)).expect("copy bundle");
     }
-    let calibrate = |split: &str, out: &std::path::Path| {
+    let calibrate_with = |how: &[&str], split: &str, out: &std::path::Path| {
         std::process::Command::new(sgnn)
-            .args(["calibrate", "--thresholds=-100,0,100", "--objective", "target-l1", "--apply", "--split", split, "-m"])
+            .arg("calibrate")
+            .args(how)
+            .args(["--apply", "--split", split, "-m"])
             .arg(&copy)
             .arg("--data")
             .arg(&data)
@@ -323,6 +325,8 @@ fn sgnn_eval_writes_tables_and_renders() {
             .output()
             .expect("calibrate")
     };
+    let calibrate =
+        |split: &str, out: &std::path::Path| calibrate_with(&["--thresholds=-100,0,100", "--objective", "target-l1"], split, out);
     let o = calibrate("test", &dir.0.join("cal-test"));
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("test split"));
     assert!(!dir.0.join("cal-test").exists());
@@ -357,17 +361,7 @@ fn sgnn_eval_writes_tables_and_renders() {
 
     // The calibrated acceptance: fitted on the validation split (the test split refused), stored
     // with --apply, then scored by eval with the completion --min-precision keeps.
-    let fit = |split: &str, out: &std::path::Path| {
-        std::process::Command::new(sgnn)
-            .args(["calibrate", "--acceptance", "--apply", "--split", split, "-m"])
-            .arg(&copy)
-            .arg("--data")
-            .arg(&data)
-            .arg("-o")
-            .arg(out)
-            .output()
-            .expect("calibrate --acceptance")
-    };
+    let fit = |split: &str, out: &std::path::Path| calibrate_with(&["--acceptance"], split, out);
     let o = fit("test", &dir.0.join("acc-test"));
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("test split"));
     let o = fit("val", &dir.0.join("acc"));

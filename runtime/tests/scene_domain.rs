@@ -107,6 +107,16 @@ fn the_demo_room_is_a_room() {
     assert!(stdout(&o).contains("a room ("), "{}", stdout(&o));
 }
 
+/// A copy of the bundle `model` at `dir` with `manifest` as its manifest.json.
+fn bundle_with(model: &std::path::Path, manifest: &serde_json::Value, dir: &std::path::Path) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).expect("mkdir");
+    for f in ["dense.onnx", "sparse.safetensors"] {
+        std::fs::copy(model.join(f), dir.join(f)).expect("copy");
+    }
+    std::fs::write(dir.join("manifest.json"), serde_json::to_vec(manifest).expect("json")).expect("write");
+    dir.to_path_buf()
+}
+
 #[test]
 fn min_precision_through_the_binary() {
     let dir = Scratch::new("min-precision");
@@ -146,14 +156,9 @@ fn min_precision_through_the_binary() {
     // Bad values and a bundle without an acceptance are clear errors; --keep and it exclude each other.
     crate::cli::fails(&run_infer(&[&args[..], &["--min-precision", "1.5"]].concat()), &["--min-precision must lie in (0, 1)"]);
     // The shipped bundle without its acceptance (as bundles made before it are).
-    let plain = dir.path("plain");
-    std::fs::create_dir_all(&plain).expect("mkdir");
-    for f in ["dense.onnx", "sparse.safetensors"] {
-        std::fs::copy(model.join(f), plain.join(f)).expect("copy");
-    }
     let mut manifest: serde_json::Value = summary(&model.join("manifest.json"));
     manifest.as_object_mut().expect("object").remove("acceptance");
-    std::fs::write(plain.join("manifest.json"), serde_json::to_vec(&manifest).expect("json")).expect("write");
+    let plain = bundle_with(&model, &manifest, &dir.path("plain"));
     crate::cli::fails(
         &run_infer(&["complete", s(&scan), "-m", s(&plain), "-o", s(&glb), "--min-precision", "0.9"]),
         &["--min-precision", "no calibrated acceptance", "sgnn calibrate --acceptance --apply"],
@@ -164,12 +169,7 @@ fn min_precision_through_the_binary() {
     // An acceptance this runtime cannot use is refused when the bundle loads, naming the field.
     let mut bad = summary(&model.join("manifest.json"));
     bad["acceptance"]["features"][0] = "tilt".into();
-    let broken = dir.path("broken");
-    std::fs::create_dir_all(&broken).expect("mkdir");
-    for f in ["dense.onnx", "sparse.safetensors"] {
-        std::fs::copy(model.join(f), broken.join(f)).expect("copy");
-    }
-    std::fs::write(broken.join("manifest.json"), serde_json::to_vec(&bad).expect("json")).expect("write");
+    let broken = bundle_with(&model, &bad, &dir.path("broken"));
     crate::cli::fails(&run_infer(&["info", s(&broken)]), &["manifest.json", "acceptance model", "features"]);
     // Without one, _CONFIDENCE is the network's probability, as before.
     ok(&run_infer(&[

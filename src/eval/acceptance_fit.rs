@@ -56,9 +56,14 @@ pub fn label(completed: &CompletedVoxels, gt: &TsdfVolume) -> AcceptanceData {
             continue;
         }
         out.features.push(*f);
-        out.labels.push(gt.sdf(*v).is_some_and(|g| g.abs() <= LABEL_VOXELS));
+        out.labels.push(is_real(gt, *v));
     }
     out
+}
+
+/// A completed voxel's label: the GT surface lies within [`LABEL_VOXELS`] of it.
+fn is_real(gt: &TsdfVolume, v: [i32; 3]) -> bool {
+    gt.sdf(v).is_some_and(|g| g.abs() <= LABEL_VOXELS)
 }
 
 /// The labelled samples of one synthetic scene, completed by `bundle` under `rule` (`None`: all
@@ -416,9 +421,11 @@ pub struct VertexConfidence {
 }
 
 /// The `_CONFIDENCE` of the completed vertices of `done` blended into `input` (as `complete`
-/// writes it at the model's voxel size), against the GT mesh `gt_mesh`.
-pub fn vertex_confidence(
+/// writes it at the model's voxel size), against the GT mesh `gt_mesh`; `completed` holds the
+/// completed voxels' features.
+fn vertex_confidence(
     done: &Completion,
+    completed: &CompletedVoxels,
     input: &TsdfVolume,
     gt_mesh: &TriMesh,
     bundle: &Bundle,
@@ -444,26 +451,23 @@ pub fn vertex_confidence(
         }
         ConfidenceMetrics::of(&p, &l)
     };
-    let calibrated = match &bundle.manifest.acceptance {
-        Some(model) => {
-            let completed = CompletedVoxels::of(done, input, &bundle.budget).map_err(|e| e.to_string())?;
-            let map = completed.probability_map(&completed.probabilities(model));
-            Some(score(&|v| map.get(&v).copied().or_else(|| network(v))))
-        }
-        None => None,
-    };
+    let calibrated = bundle.manifest.acceptance.as_ref().map(|model| {
+        let map = completed.probability_map(&completed.probabilities(model));
+        score(&|v| map.get(&v).copied().or_else(|| network(v)))
+    });
     Ok(VertexConfidence { raw: score(&network), calibrated })
 }
 
-/// [`ConfidenceCheck`] of the voxels `done` completed where `input` saw nothing, against `gt`.
+/// [`ConfidenceCheck`] of the voxels `done` completed where `input` saw nothing (`completed`,
+/// their features), against the GT volume `gt` and, if given, the GT mesh (the vertices).
 pub fn score_confidence(
     done: &Completion,
+    completed: &CompletedVoxels,
     input: &TsdfVolume,
-    gt: &TsdfVolume,
+    (gt, gt_mesh): (&TsdfVolume, Option<&TriMesh>),
     bundle: &Bundle,
 ) -> Result<ConfidenceCheck, String> {
-    let completed = CompletedVoxels::of(done, input, &bundle.budget).map_err(|e| e.to_string())?;
-    let data = label(&completed, gt);
+    let data = label(completed, gt);
     let calibrated = bundle.manifest.acceptance.as_ref().map(|m| {
         let p: Vec<f32> = data.features.iter().map(|f| m.probability(f)).collect();
         ConfidenceMetrics::of(&p, &data.labels)
@@ -472,16 +476,17 @@ pub fn score_confidence(
         raw: ConfidenceMetrics::of(&data.raw_probabilities(), &data.labels),
         calibrated,
         accepted: None,
-        vertices: None,
+        vertices: gt_mesh.map(|m| vertex_confidence(done, completed, input, m, bundle)).transpose()?,
     })
 }
 
-/// What `complete --min-precision p` keeps of the unpruned completion `done` of `input`, and,
-/// with a ground truth, the confidence of the kept near-surface voxels against it (its
-/// `calibrated.real_share` is the precision reached, `calibrated.mean` the one expected).
+/// What `complete --min-precision p` keeps of the unpruned completion `done` (`completed`, its
+/// completed voxels' features), and, with a ground truth, the confidence of the kept
+/// near-surface voxels against it (its `calibrated.real_share` is the precision reached,
+/// `calibrated.mean` the one expected).
 pub fn keep_min_precision(
     done: &Completion,
-    input: &TsdfVolume,
+    completed: &CompletedVoxels,
     gt: Option<&TsdfVolume>,
     bundle: &Bundle,
     p: f32,
@@ -491,16 +496,15 @@ pub fn keep_min_precision(
         .acceptance
         .as_ref()
         .ok_or("the bundle has no calibrated acceptance (`sgnn calibrate --acceptance --apply` fits one)")?;
-    let completed = CompletedVoxels::of(done, input, &bundle.budget).map_err(|e| e.to_string())?;
     let probabilities = completed.probabilities(model);
-    let (kept, stats) = accept(done, &completed, &probabilities, p).map_err(|e| e.to_string())?;
+    let (kept, stats) = accept(done, completed, &probabilities, p).map_err(|e| e.to_string())?;
     let check = gt.map(|gt| {
         let mut data = AcceptanceData::default();
         let mut cal = Vec::new();
         for (i, (v, s)) in completed.voxels.iter().zip(&completed.sdf).enumerate() {
             if s.abs() <= 1.0 && stats.near_surface_kept > 0 && probabilities[i] >= stats.threshold {
                 data.features.push(completed.features[i]);
-                data.labels.push(gt.sdf(*v).is_some_and(|g| g.abs() <= LABEL_VOXELS));
+                data.labels.push(is_real(gt, *v));
                 cal.push(probabilities[i]);
             }
         }

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use sgnn_runtime::bundle::{
-    Bundle, Completion, CompletionRule, TurnEnsemble, blend_completion, complete_parts, complete_turned, complete_volume,
-    predicted_volume, scene_input,
+    Bundle, CompletedVoxels, Completion, CompletionRule, TurnEnsemble, blend_completion, complete_parts, complete_turned,
+    complete_volume, predicted_volume, scene_input,
 };
 
 use crate::model::Sgnn;
@@ -228,6 +228,21 @@ impl SceneData {
         }
     }
 
+    /// Meshes `v` and scores it as method `name`.
+    fn score_meshed(&self, name: &str, v: &TsdfVolume, tau: f32, out: &mut SceneEval) -> Result<(), EvalError> {
+        let mesh = marching_cubes(v).map_err(|e| self.err(e.to_string()))?;
+        self.score(name, v, Some(&mesh), tau, out);
+        Ok(())
+    }
+
+    /// Blends `completion` into the input (the scan's own values wherever it observed, as
+    /// `sgnn-infer complete` writes it) and scores the result as method `name`.
+    fn score_blended(&self, name: &str, completion: &TsdfVolume, tau: f32, out: &mut SceneEval) -> Result<(), EvalError> {
+        let mut blended = self.input.clone();
+        blend_completion(&mut blended, completion, &self.input).map_err(|e| self.err(e.to_string()))?;
+        self.score_meshed(name, &blended, tau, out)
+    }
+
     /// The ℓ1 metrics of `v` against the ground truth (both masks), where there is one.
     fn score_against_gt(&self, name: &str, v: &TsdfVolume, tau: f32, out: &mut SceneEval) {
         let Some(g) = &self.gt else { return };
@@ -300,47 +315,41 @@ pub fn evaluate_scene(
     scene.score("input", &scene.input, Some(mi), tau, &mut out);
     // What `sgnn-infer complete` writes when the scan is at the model's voxel size or finer: the
     // scan's own values wherever it observed, the network's only where it did not.
-    let mut blended = scene.input.clone();
-    blend_completion(&mut blended, &pred, &scene.input).map_err(|e| scene.err(e.to_string()))?;
-    let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
-    scene.score("blended", &blended, Some(&mb), tau, &mut out);
+    scene.score_blended("blended", &pred, tau, &mut out)?;
     for rule in rules {
         let (kept, kept_done) = completer.complete_under(rule, &scene.input, &pred).map_err(|e| scene.err(e))?;
         confidence_of.extend(kept_done.map(|d| (format!("sgnn-{rule}"), d)));
-        let mk = marching_cubes(&kept).map_err(|e| scene.err(e.to_string()))?;
-        scene.score(&format!("sgnn-{rule}"), &kept, Some(&mk), tau, &mut out);
-        let mut blended = scene.input.clone();
-        blend_completion(&mut blended, &kept, &scene.input).map_err(|e| scene.err(e.to_string()))?;
-        let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
-        scene.score(&format!("blended-{rule}"), &blended, Some(&mb), tau, &mut out);
+        scene.score_meshed(&format!("sgnn-{rule}"), &kept, tau, &mut out)?;
+        scene.score_blended(&format!("blended-{rule}"), &kept, tau, &mut out)?;
     }
     // The confidence of the completed voxels against the GT, and the completion kept at each
     // expected precision (a bundle with a calibrated acceptance).
     if let (Completer::Bundle(b), Some(done)) = (completer, done) {
         confidence_of.insert(0, ("sgnn".to_string(), done));
+        // Each completion's features, computed once: all of them are scored against a GT, and
+        // the unpruned one's (the first) also serve --min-precision.
+        let needed = if scene.gt.is_some() { confidence_of.len() } else { usize::from(!min_precisions.is_empty()) };
+        let features = confidence_of[..needed]
+            .iter()
+            .map(|(_, d)| CompletedVoxels::of(d, &scene.input, &b.budget).map_err(|e| scene.err(e.to_string())))
+            .collect::<Result<Vec<_>, _>>()?;
         if let Some(gt) = &scene.gt {
-            for (name, d) in &confidence_of {
-                let mut c = super::acceptance_fit::score_confidence(d, &scene.input, gt, b).map_err(|e| scene.err(e))?;
-                if let Some(mg) = mg {
-                    c.vertices =
-                        Some(super::acceptance_fit::vertex_confidence(d, &scene.input, mg, b).map_err(|e| scene.err(e))?);
-                }
+            for ((name, d), completed) in confidence_of.iter().zip(&features) {
+                let c =
+                    super::acceptance_fit::score_confidence(d, completed, &scene.input, (gt, mg), b).map_err(|e| scene.err(e))?;
                 out.confidence.insert(name.clone(), c);
             }
         }
-        let unpruned = &confidence_of[0].1;
-        for &p in min_precisions {
-            let (kept, check) = super::acceptance_fit::keep_min_precision(unpruned, &scene.input, scene.gt.as_ref(), b, p)
-                .map_err(|e| scene.err(e))?;
-            let name = format!("minprec{p}");
-            let mk = marching_cubes(&kept).map_err(|e| scene.err(e.to_string()))?;
-            scene.score(&format!("sgnn-{name}"), &kept, Some(&mk), tau, &mut out);
-            let mut blended = scene.input.clone();
-            blend_completion(&mut blended, &kept, &scene.input).map_err(|e| scene.err(e.to_string()))?;
-            let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
-            scene.score(&format!("blended-{name}"), &blended, Some(&mb), tau, &mut out);
-            if let Some(c) = check {
-                out.confidence.insert(format!("sgnn-{name}"), c);
+        if let Some((unpruned, completed)) = confidence_of.first().map(|(_, d)| d).zip(features.first()) {
+            for &p in min_precisions {
+                let (kept, check) = super::acceptance_fit::keep_min_precision(unpruned, completed, scene.gt.as_ref(), b, p)
+                    .map_err(|e| scene.err(e))?;
+                let name = format!("minprec{p}");
+                scene.score_meshed(&format!("sgnn-{name}"), &kept, tau, &mut out)?;
+                scene.score_blended(&format!("blended-{name}"), &kept, tau, &mut out)?;
+                if let Some(c) = check {
+                    out.confidence.insert(format!("sgnn-{name}"), c);
+                }
             }
         }
     }
@@ -361,10 +370,7 @@ pub fn evaluate_scene(
                 let (kept, _) = rule
                     .apply_with(&untrimmed.volume, &scene.input, &Default::default(), sure, None)
                     .map_err(|e| scene.err(e.to_string()))?;
-                let mut blended = scene.input.clone();
-                blend_completion(&mut blended, &kept, &scene.input).map_err(|e| scene.err(e.to_string()))?;
-                let mb = marching_cubes(&blended).map_err(|e| scene.err(e.to_string()))?;
-                scene.score(&format!("poisson-{rule}"), &blended, Some(&mb), tau, &mut out);
+                scene.score_blended(&format!("poisson-{rule}"), &kept, tau, &mut out)?;
             }
         }
     }

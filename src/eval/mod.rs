@@ -11,7 +11,7 @@ mod surface_metrics;
 
 pub use acceptance_fit::{
     AcceptanceData, ConfidenceCheck, ConfidenceMetrics, FittedAcceptance, LABEL_VOXELS, VertexConfidence, auroc, ece, fit,
-    fit_on_scenes, keep_min_precision, label, scene_samples, score_confidence, vertex_confidence,
+    fit_on_scenes, keep_min_precision, label, scene_samples, score_confidence,
 };
 pub use calibration::{CalibrateError, Calibration, Objective, ThresholdResult, calibrate, calibration_table, threshold_result};
 pub use distance_metrics::{DistanceMetrics, Reference, distance_metrics, unsigned_distance};
