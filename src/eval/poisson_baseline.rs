@@ -78,11 +78,34 @@ fn parse_mesh(bytes: &[u8]) -> Result<(TriMesh, Option<Vec<f32>>), String> {
     Ok((mesh, densities))
 }
 
-/// Keeps the triangles with every vertex inside `[lo, hi]` (metres).
+/// Keeps the triangles with every vertex inside `[lo, hi]` (metres), and only their vertices.
 fn crop(mesh: TriMesh, lo: [f32; 3], hi: [f32; 3]) -> TriMesh {
     let inside = |p: &[f32; 3]| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]);
     let triangles = mesh.triangles.iter().copied().filter(|t| t.iter().all(|&i| inside(&mesh.positions[i as usize]))).collect();
-    TriMesh { triangles, ..mesh }
+    referenced_only(TriMesh { triangles, ..mesh })
+}
+
+/// `mesh` without the vertices no triangle uses (the surface metrics sample vertices, so a
+/// cropped or trimmed vertex left behind would count as surface).
+fn referenced_only(mesh: TriMesh) -> TriMesh {
+    let mut new_index = vec![u32::MAX; mesh.positions.len()];
+    let (mut positions, mut normals) = (Vec::new(), Vec::new());
+    let triangles = mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            t.map(|i| {
+                let slot = &mut new_index[i as usize];
+                if *slot == u32::MAX {
+                    *slot = positions.len() as u32;
+                    positions.push(mesh.positions[i as usize]);
+                    normals.push(mesh.normals.get(i as usize).copied().unwrap_or([0.0; 3]));
+                }
+                *slot
+            })
+        })
+        .collect();
+    TriMesh { positions, normals, colors: None, triangles, scalars: Vec::new() }
 }
 
 /// `mesh` without its vertices of the lowest density (those below the `q`-quantile of
@@ -203,6 +226,15 @@ mod tests {
         let t = trim_by_density(&m, &d, 0.2);
         assert_eq!(t.triangles.len(), 7);
         assert!(t.triangles.iter().all(|tri| !tri.contains(&1)));
+        // Cropping keeps only the vertices its triangles use. Vertex i lies at x = i and every
+        // triangle uses the hub 9: a crop to x ≤ 8 keeps nothing, one to x ≤ 9 the 7 triangles
+        // and their 8 vertices (0 and 1 are no longer used), renumbered.
+        let none = crop(t.clone(), [-1.0; 3], [8.0, 1.0, 1.0]);
+        assert!(none.triangles.is_empty() && none.positions.is_empty());
+        let all = crop(t.clone(), [-1.0; 3], [9.0, 1.0, 1.0]);
+        assert_eq!((all.triangles.len(), all.positions.len()), (7, 8));
+        let corners = |m: &TriMesh| m.triangles.iter().map(|tri| tri.map(|i| m.positions[i as usize][0])).collect::<Vec<_>>();
+        assert_eq!(corners(&all), corners(&t), "the same triangles");
         assert_eq!(trim_by_density(&m, &d, 0.0).triangles.len(), 8);
         assert_eq!(trim_name(0.005), "poisson-trim0.5%");
         assert_eq!(trim_name(0.02), "poisson-trim2%");
